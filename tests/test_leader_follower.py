@@ -9,8 +9,7 @@ import torch
 from torchrl.envs.utils import check_env_specs
 
 from lf_torchrl import COMMANDS, LeaderFollowerEnv
-
-from conftest import place, still_env, zero_actions
+from scenes import place, still_env, zero_actions
 
 
 @pytest.mark.parametrize("n_followers", [1, 3, 5])
@@ -19,7 +18,9 @@ from conftest import place, still_env, zero_actions
 def test_check_env_specs(n_followers: int, reward: str, num_envs: int) -> None:
     env = LeaderFollowerEnv({"n_followers": n_followers}, reward=reward, num_envs=num_envs, seed=0)
     check_env_specs(env)
-    assert ("leader", "command") in env.action_keys if reward != "noncom" else ("leader", "command") not in env.action_keys
+    assert (
+        ("leader", "command") in env.action_keys if reward != "noncom" else ("leader", "command") not in env.action_keys
+    )
 
 
 def test_check_env_specs_with_obstacles_respawn_and_a_visible_leader() -> None:

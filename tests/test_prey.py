@@ -8,8 +8,7 @@ import torch
 
 from lf_torchrl import LeaderFollowerEnv
 from lf_torchrl.env import prey
-
-from conftest import place, zero_actions
+from scenes import place, zero_actions
 
 
 def _brute_force_choice(predators: np.ndarray, offset: float = 0.5) -> tuple[float, float]:
@@ -46,7 +45,7 @@ def test_escape_point_matches_the_rule_on_random_states() -> None:
 def test_prey_pushes_toward_its_point_with_full_force() -> None:
     """From rest, one MPE step gives the prey velocity accel * dt toward the chosen point."""
     env = LeaderFollowerEnv({"physics": {"contact_force": 0.0}}, curriculum=0, seed=0)
-    place(env, (0.6, 0.6), [(0.5, 0.2), (0.2, 0.5)] + [(0.4, 0.4)], (0.1, 0.0))
+    place(env, (0.6, 0.6), [(0.5, 0.2), (0.2, 0.5), (0.4, 0.4)], (0.1, 0.0))
     env.step(zero_actions(env))
     direction = np.array([-0.6, -0.5]) / np.hypot(0.6, 0.5)  # toward (-0.5, -0.5)
     np.testing.assert_allclose(env.velocities[0, 4].numpy(), 4.0 * 0.1 * direction, rtol=1e-5)

@@ -5,8 +5,7 @@ import torch
 
 from lf_torchrl.env.config import reward_case
 from lf_torchrl.env.rewards import boundary_penalty, capture_rewards
-
-from conftest import place, still_env, zero_actions
+from scenes import place, still_env, zero_actions
 
 PREY = (0.0, 0.0)
 TOUCH = 0.1  # < 0.075 + 0.05: a capture
@@ -66,7 +65,9 @@ def test_boundary_penalty_out_of_the_field() -> None:
 def test_penalty_and_payments_as_functions() -> None:
     pos = torch.tensor([[1.2, 0.0, -0.5], [-0.95, 0.91, 2.0]])  # [2, 3]: x row, y row
     assert boundary_penalty(pos, 0.9, 10.0).tolist() == pytest.approx([3.5, 0.1, 11.0], abs=1e-5)
-    leader, followers = capture_rewards(torch.tensor([[1.0]]), torch.tensor([[1.0], [0.0], [1.0]]), reward_case("case2"))
+    leader, followers = capture_rewards(
+        torch.tensor([[1.0]]), torch.tensor([[1.0], [0.0], [1.0]]), reward_case("case2")
+    )
     assert leader.item() == 3 + 2 * 4
     assert followers.flatten().tolist() == [4 + 2, 2 * 2, 4 + 2]
 

@@ -1,4 +1,4 @@
-"""Shared helpers: a still world where built states stay put for one step."""
+"""Built scenes for tests: a still world where a built state stays put for one step."""
 
 import torch
 from tensordict import TensorDict

@@ -1,0 +1,65 @@
+"""The Hydra config: composes, builds the env it describes, and refuses bad overrides clearly."""
+
+import pytest
+from hydra import compose, initialize_config_dir
+from hydra.errors import ConfigCompositionException
+from omegaconf.errors import ValidationError
+
+from lf_torchrl.config import CONF_DIR, make_env, register_configs
+from lf_torchrl.env.config import REWARD_CASES
+
+register_configs()
+
+
+def _compose(*overrides: str):
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose(config_name="config", overrides=list(overrides))
+
+
+def test_defaults_are_the_spec() -> None:
+    cfg = _compose()
+    assert cfg.reward.name == "case1" and cfg.curriculum.episodes == 5000
+    env = make_env(cfg, num_envs=2)
+    assert env.cfg.view_radius == 0.5 and env.cfg.physics.integrator == "mpe" and env.cfg.comm_force == 0.3
+    assert env.n_followers == 3 and env.commands and env.batch_size == (2,)
+
+
+@pytest.mark.parametrize("case", sorted(REWARD_CASES))
+def test_each_reward_yaml_is_table_iii(case: str) -> None:
+    cfg = _compose(f"reward={case}")
+    env = make_env(cfg, num_envs=1)
+    assert env.reward_cfg == REWARD_CASES[case]
+    assert env.commands == (case != "noncom")
+
+
+def test_overrides_reach_the_env() -> None:
+    cfg = _compose(
+        "env.view_radius=0.3",
+        "env.n_followers=5",
+        "curriculum=none",
+        "reward.follower_other=2",
+        "env.physics.integrator=mpe2",
+    )
+    env = make_env(cfg, num_envs=3)
+    assert env.cfg.view_radius == 0.3 and env.n_followers == 5 and env.curriculum_cfg.episodes == 0
+    assert env.reward_cfg.follower_other == 2 and env.cfg.physics.integrator == "mpe2"
+
+
+def test_unknown_reward_case_fails_in_hydra() -> None:
+    with pytest.raises(ConfigCompositionException, match="case9"):
+        _compose("reward=case9")
+
+
+def test_unknown_key_and_bad_type_fail_in_hydra() -> None:
+    with pytest.raises(ConfigCompositionException) as err:
+        _compose("env.view_radiu=0.3")
+    assert "Key 'view_radiu' not in 'EnvConfig'" in str(err.value.__cause__)
+    with pytest.raises(ConfigCompositionException) as err:
+        _compose("env.n_followers=many")
+    assert isinstance(err.value.__cause__, ValidationError) and "n_followers" in str(err.value.__cause__)
+
+
+def test_bad_value_fails_when_the_env_is_built() -> None:
+    cfg = _compose("env.view_radius=-1")
+    with pytest.raises(ValueError, match=r"env\.view_radius=-1\.0 is not allowed"):
+        make_env(cfg)
