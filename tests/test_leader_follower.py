@@ -247,3 +247,20 @@ def test_compiled_kernel_matches_eager() -> None:
     eager, compiled = outs
     for key in [("next", "leader", "observation"), ("next", "followers", "reward"), ("next", "followers", "captured")]:
         torch.testing.assert_close(compiled[key], eager[key], atol=1e-5, rtol=1e-5)
+
+
+def test_matmul_and_gather_observations_are_identical() -> None:
+    """The 0/+1/-1 matmul path (full precision) and the gather path (TF32 / bf16 settings) agree bit for bit."""
+    outs = []
+    previous = torch.get_float32_matmul_precision()
+    for precision in ("highest", "medium"):
+        torch.set_float32_matmul_precision(precision)
+        try:
+            env = LeaderFollowerEnv({"num_obstacles": 1, "follower_sees_leader": True}, num_envs=5, seed=1)
+            torch.manual_seed(0)
+            outs.append(env.rollout(20, break_when_any_done=False))
+        finally:
+            torch.set_float32_matmul_precision(previous)
+    for group in ("leader", "followers"):
+        assert torch.equal(outs[0]["next", group, "observation"], outs[1]["next", group, "observation"])
+    assert outs[0]["next", "followers", "observation"].is_contiguous()

@@ -111,6 +111,7 @@ class LeaderFollowerEnv(EnvBase):
         self._inv_mass = torch.tensor([[1.0 / b.mass] for b in bodies], device=dev)  # [A, 1]
         self._max_speed = torch.tensor([[b.max_speed] for b in bodies], device=dev)  # [A, 1]
         self._obs_index = {g: self._observation_index(g) for g in ("leader", "followers")}
+        self._obs_matrix = {g: self._observation_matrix(g) for g in ("leader", "followers")}
         self._pairs = physics.contact_pairs(self.n_agents, cfg.num_obstacles, dev)  # [2, n_pairs]
         self._catch_dist = pred.size + prey_cfg.size
         self._waypoints = prey.waypoints(prey_cfg.waypoint_offset, dev)  # [2, 9]
@@ -182,6 +183,16 @@ class LeaderFollowerEnv(EnvBase):
         columns = [pair for me in agents for _, part in self._observation_terms(group, me) for pair in part]
         return torch.tensor(columns, dtype=torch.long, device=self.device).T.contiguous()
 
+    def _observation_matrix(self, group: str) -> torch.Tensor:
+        """The same selection as a 0/+1/-1 matrix [rows, k * obs_dim]: observation = state.T @ matrix."""
+        plus, minus = self._obs_index[group]
+        n_rows = 4 * (self.n_agents + self.cfg.num_obstacles) + 1 + 5 * self.n_followers + N_COMMANDS
+        cols = torch.arange(plus.numel(), device=self.device)
+        matrix = torch.zeros(n_rows, plus.numel(), device=self.device)
+        matrix.index_put_((plus, cols), torch.tensor(1.0, device=self.device), accumulate=True)
+        matrix.index_put_((minus, cols), torch.tensor(-1.0, device=self.device), accumulate=True)
+        return matrix
+
     def _make_specs(self) -> None:
         B, n, dev = self.batch_size[0], self.n_followers, self.device
         obs_dim = {g: max(s.stop for s in self.observation_layout(g).values()) for g in ("leader", "followers")}
@@ -235,7 +246,9 @@ class LeaderFollowerEnv(EnvBase):
         if mask is None:
             mask = torch.ones(self.batch_size, dtype=torch.bool, device=self.device)
         self._reset_games(mask.reshape(self.batch_size))
-        return self._pack(self._observation(self._pos, self._vel, self._command, self._no_capture(), None))
+        return self._pack(
+            self._observation(self._pos, self._vel, self._command, self._no_capture(), None, _exact_matmul(self.device))
+        )
 
     def _reset_games(self, mask: torch.Tensor) -> None:
         """New episodes in the games where `mask` [B] is True; the other games are untouched."""
@@ -274,7 +287,14 @@ class LeaderFollowerEnv(EnvBase):
                 self.cfg.init_range
             )
         self._pos, self._vel, self._command, out = self._advance(
-            self._pos, self._vel, self._in_curriculum, leader_force, follower_force, command, spot
+            self._pos,
+            self._vel,
+            self._in_curriculum,
+            leader_force,
+            follower_force,
+            command,
+            spot,
+            _exact_matmul(self.device),
         )
         self._t = self._t + 1
         out["done"] = (self._t >= self.cfg.max_steps).unsqueeze(-1)
@@ -289,6 +309,7 @@ class LeaderFollowerEnv(EnvBase):
         follower_force: torch.Tensor,
         command: torch.Tensor,
         spot: torch.Tensor | None,
+        exact_matmul: bool,
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, dict[str, torch.Tensor]]:
         """One step of every game: new (pos, vel, command one-hot) and the step's outputs. Pure."""
         cfg, P, A = self.cfg, self.n_predators, self.n_agents
@@ -326,7 +347,7 @@ class LeaderFollowerEnv(EnvBase):
             prey_dist = None
         pos = torch.cat([new_pos, pos[:, A:]], 1)
         vel = torch.cat([new_vel, vel[:, A:]], 1)
-        return pos, vel, command, self._observation(pos, vel, command, caught, prey_dist, rewards=True)
+        return pos, vel, command, self._observation(pos, vel, command, caught, prey_dist, exact_matmul, rewards=True)
 
     # ---------------------------------------------------------------- game pieces
 
@@ -363,6 +384,7 @@ class LeaderFollowerEnv(EnvBase):
         command: torch.Tensor,
         caught: torch.Tensor,
         prey_dist: torch.Tensor | None,
+        exact_matmul: bool,
         rewards: bool = False,
     ) -> dict[str, torch.Tensor]:
         """Observations, info and (if `rewards`) rewards of a state, as flat tensors. Pure.
@@ -384,10 +406,8 @@ class LeaderFollowerEnv(EnvBase):
                 (vel[:, P : P + 1] * seen).flatten(0, 1),  # prey vel, as each follower sees it
             ]
         )  # [rows, B]: the rows of `_observation_terms`
-        plus, minus = self._obs_index["leader"]
-        leader_obs = (state.index_select(0, plus) - state.index_select(0, minus)).T.reshape(B, 1, -1)
-        plus, minus = self._obs_index["followers"]
-        follower_obs = (state.index_select(0, plus) - state.index_select(0, minus)).T.reshape(B, n, -1)
+        leader_obs = self._select(state, "leader", exact_matmul).view(B, 1, -1)
+        follower_obs = self._select(state, "followers", exact_matmul).view(B, n, -1)
         out = {
             "leader_obs": leader_obs,
             "follower_obs": follower_obs,
@@ -402,6 +422,18 @@ class LeaderFollowerEnv(EnvBase):
             out["leader_reward"] = (leader_r - penalty[:1]).T
             out["follower_reward"] = (follower_r - penalty[1:]).T
         return out
+
+    def _select(self, state: torch.Tensor, group: str, exact_matmul: bool) -> torch.Tensor:
+        """The observations of `group` from the state rows [rows, B]: [B, k * obs_dim], contiguous.
+
+        A 0/+1/-1 matmul writes the [B, D] result in one BLAS call, and is exact (each entry is one
+        a - b) as long as float32 matmuls run at full precision; under TF32 / bf16 matmul settings
+        the gather below gives the same numbers.
+        """
+        if exact_matmul:
+            return state.T @ self._obs_matrix[group]
+        plus, minus = self._obs_index[group]
+        return (state.index_select(0, plus) - state.index_select(0, minus)).T.contiguous()
 
     def _pack(self, out: dict[str, torch.Tensor]) -> TensorDictBase:
         """The kernel's flat outputs as the env's nested TensorDict."""
@@ -462,7 +494,9 @@ class LeaderFollowerEnv(EnvBase):
         self._vel = velocities.permute(2, 1, 0).contiguous()
         if command is not None:
             self._command = F.one_hot(torch.full(self.batch_size, command, device=self.device), N_COMMANDS).float()
-        return self._pack(self._observation(self._pos, self._vel, self._command, self._no_capture(), None))
+        return self._pack(
+            self._observation(self._pos, self._vel, self._command, self._no_capture(), None, _exact_matmul(self.device))
+        )
 
     # ---------------------------------------------------------------- rendering
 
@@ -484,3 +518,10 @@ class LeaderFollowerEnv(EnvBase):
             bound=self.reward_cfg.penalty_bound,
             size=size,
         )
+
+
+def _exact_matmul(device: torch.device) -> bool:
+    """Whether float32 matmuls on `device` run at full precision (no TF32 / bf16 shortcuts)."""
+    if torch.get_float32_matmul_precision() != "highest":
+        return False
+    return not (device.type == "cuda" and torch.backends.cuda.matmul.allow_tf32)

@@ -18,8 +18,8 @@ def waypoints(offset: float, device: torch.device | str = "cpu") -> torch.Tensor
 
 def escape_target(predators: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
     """The point whose summed distance to all predators is largest (first on ties): [2, B]."""
-    spread = norm(predators.unsqueeze(2) - points[:, None, :, None]).sum(0)  # [K, B]
-    return points[:, spread.argmax(0)]
+    spread = norm(predators.unsqueeze(-1) - points[:, None, None, :]).sum(0)  # [B, K]: argmax over a contiguous axis
+    return points[:, spread.argmax(-1)]
 
 
 def nearest(prey: torch.Tensor, predators: torch.Tensor) -> torch.Tensor:

@@ -1,0 +1,154 @@
+"""`lf-bench`: throughput figures as JSON, side by side with the peers, in one run.
+
+    lf-bench env                  # LeaderFollowerEnv vs mpe2's simple_tag_v3
+    lf-bench env --compile        # also with the torch.compile'd step kernel
+
+Progress goes to stderr, the JSON to stdout (and to `--out` if given).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from lf_torchrl.env.leader_follower import LeaderFollowerEnv
+
+
+def _log(msg: str) -> None:
+    print(f"[lf-bench] {msg}", file=sys.stderr, flush=True)
+
+
+def _rate(run: Callable[[int], None], steps: int, windows: int) -> float:
+    """Median over `windows` timed windows of `steps` calls: calls per second."""
+    rates = []
+    for _ in range(windows):
+        start = time.perf_counter()
+        run(steps)
+        rates.append(steps / (time.perf_counter() - start))
+    return statistics.median(rates)
+
+
+def bench_lf_env(num_envs: int, steps: int, windows: int, device: str, compile_kernel: bool) -> dict:
+    """Env-steps/s of `step_and_maybe_reset` (what a collector calls) with random actions, paper game."""
+    start = time.perf_counter()
+    env = LeaderFollowerEnv(num_envs=num_envs, device=device, seed=0, compile_kernel=compile_kernel)
+    td = env.reset()
+    pool = [env.rand_action(td.clone()) for _ in range(8)]  # drawn beforehand: we time the env, not the sampler
+
+    def run(n: int) -> None:
+        nonlocal td
+        for i in range(n):
+            action = pool[i % len(pool)]
+            _, td = env.step_and_maybe_reset(action)
+        if env.device.type == "cuda":
+            torch.cuda.synchronize(env.device)
+
+    run(2 * env.cfg.max_steps)  # warm-up: allocator, compile, and a full episode with its resets
+    warmup_s = time.perf_counter() - start
+    rate = _rate(run, steps, windows) * num_envs
+    return {"env_steps_per_s": rate, "warmup_s": warmup_s}
+
+
+def bench_mpe2(steps: int, windows: int) -> float:
+    """Env-steps/s of mpe2's simple_tag_v3 parallel env: 4 adversaries, 1 prey, 0 obstacles, continuous."""
+    from mpe2 import simple_tag_v3
+
+    env = simple_tag_v3.parallel_env(
+        num_good=1, num_adversaries=4, num_obstacles=0, max_cycles=50, continuous_actions=True
+    )
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    pool = [{a: rng.uniform(0, 1, 5).astype(np.float32) for a in env.possible_agents} for _ in range(8)]
+
+    def run(n: int) -> None:
+        for i in range(n):
+            _, _, _, truncations, _ = env.step(pool[i % len(pool)])
+            if any(truncations.values()):
+                env.reset()
+
+    run(100)
+    return _rate(run, steps, windows)
+
+
+def env_benchmark(args: argparse.Namespace) -> dict:
+    torch.set_num_threads(args.threads)
+    result: dict = {
+        "benchmark": "env",
+        "what": "env-steps/s: one env-step = every agent of one game acts once. LeaderFollowerEnv."
+        "step_and_maybe_reset, random actions drawn beforehand, default game (conf/env/paper.yaml, case1)",
+        "env_steps_per_s": {},
+        "compiled_env_steps_per_s": {},
+        "warmup_s": {},
+    }
+    for num_envs in args.num_envs:
+        steps = max(20, min(args.steps, args.steps * 64 // num_envs))
+        for compiled in (False, True) if args.compile else (False,):
+            fig = bench_lf_env(num_envs, steps, args.windows, args.device, compiled)
+            key = "compiled_env_steps_per_s" if compiled else "env_steps_per_s"
+            result[key][str(num_envs)] = round(fig["env_steps_per_s"])
+            result["warmup_s"][f"{num_envs}{'-compiled' if compiled else ''}"] = round(fig["warmup_s"], 2)
+            _log(f"num_envs={num_envs} compiled={compiled}: {fig['env_steps_per_s']:,.0f} env-steps/s")
+    if not args.compile:
+        del result["compiled_env_steps_per_s"]
+    mpe2 = bench_mpe2(args.mpe2_steps, args.windows)
+    _log(f"mpe2 simple_tag_v3: {mpe2:,.0f} env-steps/s")
+    largest = str(max(args.num_envs))
+    result["mpe2_env_steps_per_s"] = round(mpe2, 1)
+    result["ratio_vs_mpe2"] = round(result["env_steps_per_s"][largest] / mpe2, 1)
+    result["ratio_at_num_envs"] = int(largest)
+    if args.compile:
+        result["compile_speedup"] = {
+            n: round(result["compiled_env_steps_per_s"][n] / result["env_steps_per_s"][n], 2)
+            for n in result["env_steps_per_s"]
+        }
+    return result
+
+
+def _machine() -> dict:
+    return {
+        "cpu_count": os.cpu_count(),
+        "torch_threads": torch.get_num_threads(),
+        "torch": torch.__version__,
+        "python": platform.python_version(),
+        "processor": platform.processor() or platform.machine(),
+    }
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(
+        prog="lf-bench", description=__doc__, formatter_class=argparse.RawTextHelpFormatter
+    )
+    sub = parser.add_subparsers(dest="what", required=True)
+    env = sub.add_parser("env", help="env-steps/s of LeaderFollowerEnv and of mpe2's simple_tag_v3")
+    env.add_argument("--num-envs", type=int, nargs="+", default=[1, 64, 1024, 8192])
+    env.add_argument("--steps", type=int, default=400, help="steps per timed window (scaled down for big batches)")
+    env.add_argument("--windows", type=int, default=5, help="timed windows; the median is reported")
+    env.add_argument("--mpe2-steps", type=int, default=2000)
+    env.add_argument("--compile", action="store_true", help="also time the torch.compile'd step kernel")
+    env.add_argument("--device", default="cpu")
+    env.add_argument("--threads", type=int, default=os.cpu_count() or 1, help="torch intra-op threads")
+    env.add_argument("--out", type=Path, help="also write the JSON here")
+    args = parser.parse_args(argv)
+    if args.device.startswith("cuda") and not torch.cuda.is_available():
+        parser.error(f"--device {args.device}: CUDA is not available on this machine")
+    result = env_benchmark(args)
+    result["machine"] = _machine()
+    text = json.dumps(result, indent=2)
+    print(text)
+    if args.out:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(text + "\n")
+
+
+if __name__ == "__main__":
+    main()
