@@ -91,7 +91,8 @@ def env_benchmark(args: argparse.Namespace) -> dict:
         "warmup_s": {},
     }
     for num_envs in args.num_envs:
-        steps = max(20, min(args.steps, args.steps * 64 // num_envs))
+        # Whole episodes per window, so every window holds its share of resets.
+        steps = 50 * max(1, args.steps * 64 // num_envs // 50) if num_envs > 64 else args.steps
         for compiled in (False, True) if args.compile else (False,):
             fig = bench_lf_env(num_envs, steps, args.windows, args.device, compiled)
             key = "compiled_env_steps_per_s" if compiled else "env_steps_per_s"
@@ -131,7 +132,7 @@ def main(argv: list[str] | None = None) -> None:
     sub = parser.add_subparsers(dest="what", required=True)
     env = sub.add_parser("env", help="env-steps/s of LeaderFollowerEnv and of mpe2's simple_tag_v3")
     env.add_argument("--num-envs", type=int, nargs="+", default=[1, 64, 1024, 8192])
-    env.add_argument("--steps", type=int, default=400, help="steps per timed window (scaled down for big batches)")
+    env.add_argument("--steps", type=int, default=400, help="steps per timed window (whole episodes)")
     env.add_argument("--windows", type=int, default=5, help="timed windows; the median is reported")
     env.add_argument("--mpe2-steps", type=int, default=2000)
     env.add_argument("--compile", action="store_true", help="also time the torch.compile'd step kernel")
