@@ -1,13 +1,26 @@
-# lf-torchrl: the run's config. Groups pick the game (env), the reward setting and the curriculum.
-# Every key is documented in its dataclass (lf_torchrl/env/config.py, lf_torchrl/config.py).
+# lf-torchrl: the run's config. Groups pick the game (env), the reward setting, the curriculum,
+# the algorithm, the experiment's budget and the logger. Every key is documented in its dataclass
+# (lf_torchrl/env/config.py for env, reward, curriculum; lf_torchrl/config.py for the rest).
 defaults:
   - config_schema
   - env: paper
   - reward: case1
   - curriculum: paper
+  - algo: maddpg
+  - experiment: paper
+  - logger: csv
   - _self_
 
 seed: 0
-device: cpu        # cpu | cuda | cuda:N
-num_envs: 64       # games stepped together in one tensor batch
-compile_env: false # torch.compile the env's step kernel (about 1.7x faster at 8192 games; ~10 s to compile)
+device: cpu         # cpu | cuda | cuda:N
+compile_env: false  # torch.compile the env's step kernel (1.5-2.5x faster env; seconds to compile)
+resume: null        # a run dir to continue, or auto (skip finished runs, resume interrupted ones)
+
+hydra:
+  run:
+    dir: outputs/runs/${now:%Y-%m-%d_%H-%M-%S}_${reward.name}_${algo.name}_seed${seed}
+  sweep:
+    dir: outputs/sweeps/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${reward.name}_${algo.name}_seed${seed}
+  job:
+    chdir: false

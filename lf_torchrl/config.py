@@ -7,7 +7,7 @@ Value checks (a negative radius, zero followers) run when the env is built from 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -21,16 +21,64 @@ CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 
 
 @dataclass
+class AlgoConfig:
+    """SPEC §5: MADDPG with openai/maddpg's defaults; `algo=iddpg` gives each critic only its own view."""
+
+    name: str = "maddpg"
+    centralised: bool = True  # the critic sees every predator's observation and action
+    hidden: list[int] = field(default_factory=lambda: [64, 64])
+    lr_actor: float = 1e-2
+    lr_critic: float = 1e-2
+    gamma: float = 0.95
+    batch_size: int = 1024
+    tau: float = 0.01  # soft update of target actors and critics
+    buffer_size: int = 1_000_000
+    grad_clip: float = 0.5  # per agent, over its actor's (critic's) parameters
+    actor_reg: float = 1e-3  # times mean(pre-activation^2)
+    frames_per_update: int = 100  # one update of every agent per this many transitions
+    learning_starts: int = 51_200  # transitions before the first update (batch_size * 50)
+    noise_std: float = 0.1  # Gaussian exploration noise on the tanh force
+    gumbel_tau: float = 1.0  # temperature of the command head's Gumbel-softmax
+    share_follower_params: bool = False
+
+
+@dataclass
+class ExperimentConfig:
+    """How long and how wide a run is, and how often it evaluates and checkpoints."""
+
+    name: str = "paper"
+    episodes: int = 45_000  # training episodes of env.max_steps steps, counted over the batch
+    num_envs: int = 100  # games stepped together; 100 games = one update per env step
+    steps_per_batch: int = 50  # env steps per collector batch (frames_per_batch = num_envs * this)
+    eval_every_episodes: int = 2_500  # short deterministic evaluation during training (0: off)
+    eval_games: int = 200  # games (one episode each) of that evaluation
+    checkpoint_every_episodes: int = 5_000
+    save_buffer: bool = False  # put the replay buffer in checkpoints (needed for bit-exact resume)
+    stop_after_batches: int = 0  # stop early after this many batches of this process (0: never); tests preemption
+
+
+@dataclass
+class LoggerConfig:
+    """A TorchRL logger beside the run's own metrics.csv: csv, tensorboard, wandb, or none."""
+
+    backend: str = "csv"
+    project: str = "lf-torchrl"
+
+
+@dataclass
 class Config:
     """Top level of `conf/config.yaml`."""
 
     env: EnvConfig = MISSING
     reward: RewardConfig = MISSING
     curriculum: CurriculumConfig = MISSING
+    algo: AlgoConfig = MISSING
+    experiment: ExperimentConfig = MISSING
+    logger: LoggerConfig = MISSING
     seed: int = 0
     device: str = "cpu"  # any torch device: "cpu", "cuda", "cuda:1"
-    num_envs: int = 64  # games stepped together in one tensor batch
     compile_env: bool = False  # torch.compile the env's step kernel
+    resume: str | None = None  # a run dir to continue, or "auto": skip finished runs, resume interrupted ones
 
 
 def register_configs() -> None:
@@ -40,12 +88,15 @@ def register_configs() -> None:
     cs.store(group="env", name="env_schema", node=EnvConfig)
     cs.store(group="reward", name="reward_schema", node=RewardConfig)
     cs.store(group="curriculum", name="curriculum_schema", node=CurriculumConfig)
+    cs.store(group="algo", name="algo_schema", node=AlgoConfig)
+    cs.store(group="experiment", name="experiment_schema", node=ExperimentConfig)
+    cs.store(group="logger", name="logger_schema", node=LoggerConfig)
 
 
 def make_env(cfg: DictConfig, num_envs: int | None = None, **overrides: Any) -> LeaderFollowerEnv:
     """The env a composed config describes; `num_envs` and env kwargs may be overridden."""
     kwargs = {
-        "num_envs": cfg.num_envs if num_envs is None else num_envs,
+        "num_envs": cfg.experiment.num_envs if num_envs is None else num_envs,
         "device": cfg.device,
         "seed": cfg.seed,
         "compile_kernel": cfg.compile_env,

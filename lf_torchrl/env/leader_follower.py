@@ -498,6 +498,40 @@ class LeaderFollowerEnv(EnvBase):
             self._observation(self._pos, self._vel, self._command, self._no_capture(), None, _exact_matmul(self.device))
         )
 
+    def observe(self) -> TensorDictBase:
+        """The current observation of every game, without stepping (captures read as none)."""
+        return self._pack(
+            self._observation(self._pos, self._vel, self._command, self._no_capture(), None, _exact_matmul(self.device))
+        )
+
+    def game_state(self) -> dict[str, Any]:
+        """Everything that decides the games' future: for checkpoints, restored by `load_game_state`."""
+        return {
+            "pos": self._pos.clone(),
+            "vel": self._vel.clone(),
+            "t": self._t.clone(),
+            "command": self._command.clone(),
+            "in_curriculum": self._in_curriculum.clone(),
+            "rng": self._rng.get_state(),
+            "episodes_started": self.episodes_started,
+            "curriculum_over": self._curriculum_over,
+        }
+
+    def load_game_state(self, state: dict[str, Any]) -> None:
+        """Restore a `game_state()` of an env of the same shape; refuses another shape, naming it."""
+        if tuple(state["pos"].shape) != tuple(self._pos.shape):
+            raise ValueError(
+                f"game state has shape {tuple(state['pos'].shape)} (xy, entities, games); "
+                f"this env has {tuple(self._pos.shape)}"
+            )
+        dev = self.device
+        self._pos, self._vel = state["pos"].to(dev), state["vel"].to(dev)
+        self._t, self._command = state["t"].to(dev), state["command"].to(dev)
+        self._in_curriculum = state["in_curriculum"].to(dev)
+        self._rng.set_state(state["rng"])
+        self.episodes_started = int(state["episodes_started"])
+        self._curriculum_over = bool(state["curriculum_over"])
+
     # ---------------------------------------------------------------- rendering
 
     def render(self, env_index: int = 0, size: int = 400) -> np.ndarray:

@@ -1,0 +1,20 @@
+# The ablation: independent DDPG, each critic sees only its own observation and action.
+defaults:
+  - algo_schema
+
+name: iddpg
+centralised: false
+hidden: [64, 64]
+lr_actor: 0.01
+lr_critic: 0.01
+gamma: 0.95
+batch_size: 1024
+tau: 0.01
+buffer_size: 1000000
+grad_clip: 0.5
+actor_reg: 0.001
+frames_per_update: 100
+learning_starts: 51200
+noise_std: 0.1
+gumbel_tau: 1.0
+share_follower_params: false

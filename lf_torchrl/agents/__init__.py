@@ -1,0 +1,1 @@
+"""The learners: batched actors and critics, and the MADDPG loss."""

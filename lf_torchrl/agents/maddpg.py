@@ -1,0 +1,148 @@
+"""MADDPG (Lowe et al. 2017) as a TorchRL `LossModule` spanning the leader and followers groups.
+
+TorchRL has no MADDPG loss, and its multi-agent recipes keep a critic inside one group; here every
+predator's critic sees both groups. For agent i (SPEC §5, one line per equation):
+
+    y_i       = r_i + gamma * (1 - terminated) * Q'_i(o', mu'_1(o'_1), ..., mu'_N(o'_N))
+    L_Q(i)    = mean (Q_i(o, a_1, ..., a_N) - y_i)^2
+    L_mu(i)   = -mean Q_i(o, a_1, ..., mu_i(o_i), ..., a_N) + reg * mean(pre-activation_i^2)
+
+where a_j are the replay buffer's actions and mu_i(o_i) agent i's fresh action. With
+`centralised=False` (IDDPG) Q_i sees only (o_i, a_i). Episodes end by truncation only, so the target
+always bootstraps (`terminated` is False in this game). Targets are soft-updated by
+`torchrl.objectives.SoftUpdate`.
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from tensordict import TensorDict, TensorDictBase
+from tensordict.nn import TensorDictParams
+from torchrl.objectives import LossModule
+
+from lf_torchrl.agents.models import (
+    Actors,
+    Critics,
+    JointLayout,
+    act,
+    joint_action,
+    joint_obs,
+    padded_obs,
+)
+
+
+class MADDPGLoss(LossModule):
+    """Critic and actor losses of every predator from one replay batch; per-agent values in the output."""
+
+    actor: Actors
+    critic: Critics
+    actor_params: TensorDictParams
+    critic_params: TensorDictParams
+    target_actor_params: TensorDictParams
+    target_critic_params: TensorDictParams
+
+    def __init__(
+        self,
+        actors: Actors,
+        critics: Critics,
+        *,
+        centralised: bool = True,
+        gamma: float = 0.95,
+        actor_reg: float = 1e-3,
+        gumbel_tau: float = 1.0,
+    ) -> None:
+        super().__init__()
+        self.layout: JointLayout = actors.layout
+        self.commands = self.layout.act_dims[0] > self.layout.act_dims[1]
+        self.centralised, self.gamma, self.actor_reg, self.gumbel_tau = centralised, gamma, actor_reg, gumbel_tau
+        self.convert_to_functional(actors, "actor", create_target_params=True)
+        self.convert_to_functional(critics, "critic", create_target_params=True)
+        layout = self.layout
+        self.register_buffer("action_slots", layout.action_slots().unsqueeze(1), persistent=False)  # [A, 1, joint]
+        own = torch.zeros(layout.n_agents, layout.max_act, dtype=torch.bool)  # outputs each agent really uses
+        for a, width in enumerate(layout.act_dims):
+            own[a, :width] = True
+        self.register_buffer("own_outputs", own.unsqueeze(1), persistent=False)  # [A, 1, max_act]
+
+    def actor_parameters(self) -> list[torch.nn.Parameter]:
+        """The trainable tensors of every actor (ensembles: slot a is agent a's)."""
+        return [p for p in self.actor_params.values(True, True) if p.requires_grad]
+
+    def critic_parameters(self) -> list[torch.nn.Parameter]:
+        """The trainable tensors of every critic."""
+        return [p for p in self.critic_params.values(True, True) if p.requires_grad]
+
+    # ---------------------------------------------------------------- pieces
+
+    def _rewards(self, td: TensorDictBase) -> torch.Tensor:
+        """r_i per agent: [A, B, 1]."""
+        leader, followers = td.get(("next", "leader", "reward")), td.get(("next", "followers", "reward"))
+        return torch.cat([leader, followers], 1).transpose(0, 1)
+
+    def _q(self, params: TensorDictBase, obs: torch.Tensor, joint_obs_: torch.Tensor, actions: torch.Tensor):
+        """Q of every agent. obs [A, B, max_obs]; joint_obs_ [B, joint_obs]; actions [A, B, joint_act]."""
+        A = self.layout.n_agents
+        if self.centralised:
+            x = torch.cat([joint_obs_.expand(A, -1, -1), actions], -1)
+        else:  # each agent's own observation and own action (its slot of the joint action, left-aligned)
+            own = [actions[a][:, self.action_slots[a, 0]] for a in range(A)]
+            own = torch.stack([F.pad(o, (0, self.layout.max_act - o.shape[-1])) for o in own])
+            x = torch.cat([obs, own], -1)
+        with params.to_module(self.critic):
+            return self.critic(x)
+
+    # ---------------------------------------------------------------- the losses
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        A = self.layout.n_agents
+        obs, next_obs = padded_obs(td, self.layout), padded_obs(td.get("next"), self.layout)
+        o, o_next = joint_obs(td), joint_obs(td.get("next"))
+        buffer_actions = joint_action(td, self.commands)  # [B, joint_act]
+
+        with torch.no_grad():
+            with self.target_actor_params.to_module(self.actor):
+                raw_next = self.actor(next_obs)
+            next_actions = torch.cat(act(raw_next, self.layout, "train", 0.0, self.gumbel_tau), -1)
+            q_next = self._q(self.target_critic_params, next_obs, o_next, next_actions.expand(A, -1, -1))
+            terminated = td.get(("next", "terminated")).to(q_next.dtype)  # [B, 1]: always 0 here
+            target = self._rewards(td) + self.gamma * (1.0 - terminated) * q_next
+
+        q = self._q(self.critic_params, obs, o, buffer_actions.expand(A, -1, -1))
+        critic_loss = (q - target).pow(2).mean((1, 2))  # [A]
+
+        with self.actor_params.to_module(self.actor):
+            raw = self.actor(obs)
+        fresh = torch.cat(act(raw, self.layout, "train", 0.0, self.gumbel_tau), -1)  # [B, joint_act]
+        # Agent i's critic gets agent i's fresh action and everyone else's from the buffer.
+        mixed = torch.where(self.action_slots, fresh.expand(A, -1, -1), buffer_actions.expand(A, -1, -1))
+        q_fresh = self._q(self.critic_params.detach(), obs, o, mixed)
+        reg = (raw.pow(2) * self.own_outputs).sum(-1) / self.own_outputs.sum(-1)  # [A, B]
+        actor_loss = -q_fresh.mean((1, 2)) + self.actor_reg * reg.mean(-1)  # [A]
+
+        return TensorDict(
+            {
+                "loss_critic": critic_loss.sum(),
+                "loss_actor": actor_loss.sum(),
+                "critic_loss_per_agent": critic_loss,
+                "actor_loss_per_agent": actor_loss,
+                "q_mean": q.detach().mean(),
+            },
+            batch_size=[],
+        )
+
+
+@torch.no_grad()
+def clip_grad_norm_per_agent(params, max_norm: float) -> torch.Tensor:
+    """Clip each agent's gradient to `max_norm` (its own norm over all its parameters).
+
+    Parameters are ensembles, [slots, ...]: slot s of every tensor is agent s's, so the norm is taken
+    per slot, as `clip_grad_norm_` would for separate networks. Returns the norms before clipping.
+    """
+    grads = [p.grad for p in params if p.grad is not None]
+    sq = torch.stack([g.pow(2).flatten(1).sum(1) for g in grads]).sum(0)  # [slots]
+    norms = sq.sqrt()
+    scale = (max_norm / (norms + 1e-6)).clamp(max=1.0)
+    for g in grads:
+        g.mul_(scale.view(-1, *([1] * (g.dim() - 1))))
+    return norms

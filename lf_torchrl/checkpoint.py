@@ -1,0 +1,52 @@
+"""Checkpoints: written atomically, refused with a message naming the file when missing, corrupt or foreign."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import torch
+
+CHECKPOINT = "checkpoint.pt"
+FORMAT = 1
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint that cannot be used: missing, unreadable, or from another game or algorithm."""
+
+
+def save(path: Path, payload: dict[str, Any]) -> None:
+    """Write `payload` to `path` via a temporary file and a rename, so a crash never leaves half a file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save({"format": FORMAT, **payload}, tmp)
+    os.replace(tmp, path)
+
+
+def load(path: Path) -> dict[str, Any]:
+    """Read a checkpoint written by `save`; CheckpointError names the file and what is wrong with it."""
+    if not path.is_file():
+        raise CheckpointError(f"{path}: no checkpoint there")
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as err:  # torch raises several types for a truncated or foreign file
+        raise CheckpointError(f"{path}: not a readable checkpoint ({type(err).__name__}: {err})") from None
+    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
+        raise CheckpointError(f"{path}: not an lf-torchrl checkpoint (format {FORMAT} expected)")
+    return payload
+
+
+def check_compatible(
+    path: Path, saved: dict[str, Any], current: dict[str, Any], sections: tuple[str, ...], ignore: tuple[str, ...] = ()
+) -> None:
+    """Refuse to resume when the checkpoint's config differs from the run's in a section that shapes it.
+
+    `ignore` lists "section.key" entries that may differ (settings of this process, not of the run).
+    """
+    for section in sections:
+        old, new = saved.get(section, {}), current.get(section, {})
+        keys = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k) and f"{section}.{k}" not in ignore)
+        if keys:
+            detail = ", ".join(f"{section}.{k}: checkpoint {old.get(k)!r} vs run {new.get(k)!r}" for k in keys)
+            raise CheckpointError(f"{path}: checkpoint is from another {section} ({detail})")

@@ -1,0 +1,150 @@
+"""The MADDPG loss's semantics, checked with numbers: who gets which gradient, and from which actions."""
+
+import pytest
+import torch
+
+from lf_torchrl.agents.maddpg import MADDPGLoss, clip_grad_norm_per_agent
+from lf_torchrl.agents.models import Actors, AgentEnsemble, Critics, JointLayout, Policy, act
+from lf_torchrl.env.leader_follower import LeaderFollowerEnv
+
+B = 32
+
+
+def _setup(centralised: bool = True, reward: str = "case1", share: bool = False):
+    torch.manual_seed(0)
+    env = LeaderFollowerEnv(reward=reward, num_envs=B, seed=0)
+    layout = JointLayout.of(env)
+    actors = Actors(layout, (16, 16), share)
+    critics = Critics(layout, (16, 16), centralised, share)
+    loss = MADDPGLoss(actors, critics, centralised=centralised)
+    policy = Policy(actors, env.commands, noise_std=0.1, gumbel_tau=1.0)
+    with torch.no_grad():
+        td = env.step(policy(env.reset()))
+    return env, layout, loss, td
+
+
+def _actor_grads(loss: MADDPGLoss, objective: torch.Tensor) -> list[torch.Tensor]:
+    params = loss.actor_parameters()
+    grads = torch.autograd.grad(objective, params, allow_unused=True)
+    return [torch.zeros_like(p) if g is None else g for p, g in zip(params, grads, strict=True)]
+
+
+def test_layout_is_the_papers_107_wide_critic_input() -> None:
+    _, layout, _, _ = _setup()
+    assert layout.joint_obs == 20 + 3 * 24 and layout.joint_act == 2 + 7 + 3 * 2
+    assert layout.joint_obs + layout.joint_act == 107
+
+
+@pytest.mark.parametrize("agent", range(4))
+def test_actor_gradient_of_agent_i_reaches_only_actor_i(agent: int) -> None:
+    _, _, loss, td = _setup()
+    out = loss(td)
+    for grad in _actor_grads(loss, out["actor_loss_per_agent"][agent]):
+        per_slot = grad.flatten(1).abs().sum(1)  # [agents]
+        assert per_slot[agent] > 0
+        assert torch.all(per_slot[torch.arange(4) != agent] == 0)
+
+
+def test_actor_loss_uses_other_agents_actions_from_the_batch() -> None:
+    _, _, loss, td = _setup()
+    base = loss(td)["actor_loss_per_agent"].detach()
+    torch.manual_seed(1)  # the Gumbel draw of the leader's fresh command, held fixed below
+    base = loss(td)["actor_loss_per_agent"].detach()
+    changed = td.clone()
+    changed["followers", "action"][:, 0] = -changed["followers", "action"][:, 0]  # follower 0's stored action
+    torch.manual_seed(1)
+    after = loss(changed)["actor_loss_per_agent"].detach()
+    assert after[1] == pytest.approx(base[1].item())  # follower 0 uses its own fresh action, not the stored one
+    assert (after[[0, 2, 3]] - base[[0, 2, 3]]).abs().min() > 0  # the others see follower 0's stored action
+
+
+def test_td_target_uses_the_target_actors() -> None:
+    _, _, loss, td = _setup()
+    torch.manual_seed(2)
+    base = loss(td)["critic_loss_per_agent"].detach()
+    with torch.no_grad():
+        for p in loss.actor_parameters():
+            p.add_(0.5)  # the online actors change ...
+    torch.manual_seed(2)
+    assert torch.equal(loss(td)["critic_loss_per_agent"].detach(), base)  # ... the critic loss does not
+    with torch.no_grad():
+        for p in loss.target_actor_params.values(True, True):
+            if not p.is_floating_point():
+                continue
+            p.add_(0.5)
+    torch.manual_seed(2)
+    assert (loss(td)["critic_loss_per_agent"].detach() - base).abs().min() > 0
+
+
+def test_critic_target_by_hand() -> None:
+    """L_Q = mean (Q(o, a) - (r + gamma Q'(o', mu'(o'))))^2, recomputed from the modules directly."""
+    _, layout, loss, td = _setup(reward="noncom")  # no command: the target actions are deterministic
+    gamma = loss.gamma
+    from lf_torchrl.agents.models import joint_action, joint_obs, padded_obs
+
+    with torch.no_grad():
+        with loss.target_actor_params.to_module(loss.actor):
+            next_forces = torch.tanh(loss.actor(padded_obs(td["next"], layout))[..., :2])  # [A, B, 2]
+        next_joint = torch.cat([next_forces[a] for a in range(4)], -1)
+        x_next = torch.cat([joint_obs(td["next"]), next_joint], -1).expand(4, -1, -1)
+        x = torch.cat([joint_obs(td), joint_action(td, False)], -1).expand(4, -1, -1)
+        with loss.target_critic_params.to_module(loss.critic):
+            q_next = loss.critic(x_next)
+        with loss.critic_params.to_module(loss.critic):
+            q = loss.critic(x)
+        r = torch.cat([td["next", "leader", "reward"], td["next", "followers", "reward"]], 1).transpose(0, 1)
+        expected = (q - (r + gamma * q_next)).pow(2).mean((1, 2))
+    assert torch.allclose(loss(td)["critic_loss_per_agent"].detach(), expected, rtol=1e-5)
+
+
+def test_gumbel_straight_through_is_hard_forward_and_soft_backward() -> None:
+    _, layout, _, _ = _setup()
+    raw = torch.randn(4, B, layout.max_act, requires_grad=True)
+    command = act(raw, layout, "train", 0.0, 1.0)[0][:, 2:]
+    assert torch.equal(command.sum(-1), torch.ones(B)) and set(command.unique().tolist()) == {0.0, 1.0}
+    (command * torch.arange(7.0)).sum().backward()
+    assert raw.grad[0, :, 2:9].abs().sum() > 0
+    greedy = act(raw.detach(), layout, "greedy", 0.0, 1.0)[0][:, 2:]
+    assert torch.equal(greedy.argmax(-1), raw[0, :, 2:9].argmax(-1))
+
+
+def test_iddpg_critics_see_only_their_own_inputs() -> None:
+    _, _, loss, td = _setup(centralised=False)
+    torch.manual_seed(3)
+    base = loss(td)["critic_loss_per_agent"].detach()
+    changed = td.clone()
+    changed["followers", "observation"][:, 1] += 1.0  # follower 1's observation
+    changed["followers", "action"][:, 1] *= -1.0  # and its action
+    torch.manual_seed(3)
+    after = loss(changed)["critic_loss_per_agent"].detach()
+    assert torch.equal(after[[0, 1, 3]], base[[0, 1, 3]]) and after[2] != base[2]
+    maddpg = _setup(centralised=True)[2]
+    torch.manual_seed(3)
+    central_base = maddpg(td)["critic_loss_per_agent"].detach()
+    torch.manual_seed(3)
+    assert (maddpg(changed)["critic_loss_per_agent"].detach() - central_base).abs().min() > 0
+
+
+def test_ensemble_matches_separate_linear_layers() -> None:
+    torch.manual_seed(0)
+    net = AgentEnsemble([0, 1, 2], 5, 3, (8,))
+    x = torch.randn(3, 10, 5)
+    for a in range(3):
+        h = torch.relu(x[a] @ net.weights[0][a] + net.biases[0][a])
+        assert torch.allclose(net(x)[a], h @ net.weights[1][a] + net.biases[1][a], atol=1e-6)
+
+
+def test_shared_follower_params_are_one_network() -> None:
+    _, _, loss, td = _setup(share=True)
+    assert loss.actor_parameters()[0].shape[0] == 2  # leader, followers
+    out = loss(td)
+    for grad in _actor_grads(loss, out["actor_loss_per_agent"][2]):
+        assert grad[0].abs().sum() == 0 and grad[1].abs().sum() > 0
+
+
+def test_grad_clip_is_per_agent() -> None:
+    w = torch.nn.Parameter(torch.zeros(3, 2))
+    w.grad = torch.tensor([[3.0, 4.0], [0.3, 0.4], [0.0, 6.0]])
+    norms = clip_grad_norm_per_agent([w], 1.0)
+    assert norms.tolist() == pytest.approx([5.0, 0.5, 6.0])
+    assert w.grad.norm(dim=1).tolist() == pytest.approx([1.0, 0.5, 1.0], abs=1e-5)
