@@ -1,0 +1,129 @@
+"""lf-train end to end through hydra.compose: every setting, resume equivalence, determinism, bad input."""
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+
+from lf_torchrl import checkpoint
+from lf_torchrl.config import CONF_DIR
+from lf_torchrl.train import run
+
+# Smaller still than experiment=smoke: 8 batches of 4 games x 25 steps, updates from the third batch.
+TINY = [
+    "experiment=smoke",
+    "experiment.episodes=16",
+    "experiment.num_envs=4",
+    "experiment.eval_every_episodes=8",
+    "experiment.eval_games=4",
+    "experiment.checkpoint_every_episodes=4",
+    "algo.batch_size=32",
+    "algo.learning_starts=200",
+    "algo.hidden=[16,16]",
+    "logger=none",
+]
+
+
+def _cfg(*overrides: str):
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose(config_name="config", overrides=[*TINY, *overrides])
+
+
+def _rows(run_dir: Path) -> list[dict]:
+    with (run_dir / "metrics.csv").open() as f:
+        return [{k: v for k, v in row.items() if k not in ("wall_s", "frames_per_s")} for row in csv.DictReader(f)]
+
+
+@pytest.mark.parametrize("reward", ["case1", "case2", "case3", "noncom"])
+@pytest.mark.parametrize("algo", ["maddpg", "iddpg"])
+def test_every_setting_trains_end_to_end(tmp_path: Path, reward: str, algo: str) -> None:
+    summary = run(_cfg(f"reward={reward}", f"algo={algo}"), tmp_path)
+    assert summary["episodes"] == 16 and summary["frames"] == 800 and summary["updates"] == 6
+    for name in ("config.yaml", "metrics.csv", "summary.json", "checkpoint.pt"):
+        assert (tmp_path / name).is_file(), name
+    rows = _rows(tmp_path)
+    assert len(rows) == 8 and rows[-1]["loss_critic"] != "" and "eval_captures_per_episode" in rows[-1]
+    assert "reward" in (tmp_path / "config.yaml").read_text()
+
+
+def test_resume_ends_with_the_same_parameters(tmp_path: Path) -> None:
+    straight = tmp_path / "straight"
+    run(_cfg(), straight)
+    stopped = tmp_path / "stopped"
+    assert run(_cfg("experiment.stop_after_batches=3"), stopped) is None  # "preempted" after batch 3
+    assert not (stopped / "summary.json").exists()
+    assert checkpoint.load(stopped / "checkpoint.pt")["progress"]["batches"] == 3
+    run(_cfg(f"resume={stopped}"), tmp_path / "ignored")
+    a = checkpoint.load(straight / "checkpoint.pt")["loss"]
+    b = checkpoint.load(stopped / "checkpoint.pt")["loss"]
+    assert a.keys() == b.keys()
+    for key in a:
+        assert torch.equal(a[key], b[key]), key
+    assert _rows(straight) == _rows(stopped)
+
+
+def test_same_seed_same_metrics_other_seed_other_metrics(tmp_path: Path) -> None:
+    run(_cfg("seed=5"), tmp_path / "a")
+    run(_cfg("seed=5"), tmp_path / "b")
+    run(_cfg("seed=6"), tmp_path / "c")
+    assert _rows(tmp_path / "a") == _rows(tmp_path / "b") != _rows(tmp_path / "c")
+
+
+def test_resume_auto_skips_finished_and_continues_interrupted(tmp_path: Path) -> None:
+    done = run(_cfg(), tmp_path / "done")
+    assert run(_cfg("resume=auto"), tmp_path / "done") == done
+    run(_cfg("experiment.stop_after_batches=2"), tmp_path / "cut")
+    summary = run(_cfg("resume=auto"), tmp_path / "cut")
+    assert summary["episodes"] == 16 and len(_rows(tmp_path / "cut")) == 8
+
+
+def test_bad_checkpoints_are_refused_naming_the_file(tmp_path: Path) -> None:
+    with pytest.raises(checkpoint.CheckpointError, match="no checkpoint there"):
+        run(_cfg(f"resume={tmp_path / 'nowhere'}"), tmp_path)
+    corrupt = tmp_path / "corrupt"
+    corrupt.mkdir()
+    (corrupt / "checkpoint.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(checkpoint.CheckpointError, match=r"corrupt/checkpoint\.pt: not a readable checkpoint"):
+        run(_cfg(f"resume={corrupt}"), tmp_path)
+    run(_cfg("experiment.stop_after_batches=2"), tmp_path / "cut")
+    with pytest.raises(checkpoint.CheckpointError, match=r"another env \(env\.n_followers: checkpoint 3 vs run 2\)"):
+        run(_cfg("resume=auto", "env.n_followers=2"), tmp_path / "cut")
+    with pytest.raises(checkpoint.CheckpointError, match=r"another algo \(algo\.centralised.*algo\.name"):
+        run(_cfg("resume=auto", "algo=iddpg"), tmp_path / "cut")
+    with pytest.raises(checkpoint.CheckpointError, match="pass resume=auto"):
+        run(_cfg(), tmp_path / "cut")
+
+
+def test_bad_budget_is_refused_naming_the_keys(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match=r"experiment\.num_envs \* experiment\.steps_per_batch"):
+        run(_cfg("experiment.episodes=3"), tmp_path)
+
+
+def _lf_train(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, "-m", "lf_torchrl.train", *args]
+    return subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=600)
+
+
+def test_cli_rejects_bad_overrides_with_hydras_message(tmp_path: Path) -> None:
+    bad = _lf_train("reward=case9", cwd=tmp_path)
+    assert bad.returncode != 0 and "Could not find 'reward/case9'" in bad.stderr
+    bad = _lf_train("algo.lr_actor=fast", cwd=tmp_path)
+    assert bad.returncode != 0 and "algo.lr_actor" in bad.stderr
+
+
+def test_two_job_joblib_multirun_and_its_rerun(tmp_path: Path) -> None:
+    sweep = tmp_path / "sweep"
+    args = ["-m", *TINY, "experiment.episodes=8", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "seed=0,1"]
+    first = _lf_train(*args, f"hydra.sweep.dir={sweep}", cwd=tmp_path)
+    assert first.returncode == 0, first.stderr[-2000:]
+    summaries = sorted(sweep.glob("*/summary.json"))
+    assert [p.parent.name for p in summaries] == ["case1_maddpg_seed0", "case1_maddpg_seed1"]
+    seeds = {json.loads(p.read_text())["seed"] for p in summaries}
+    assert seeds == {0, 1}
+    again = _lf_train(*args, "resume=auto", f"hydra.sweep.dir={sweep}", cwd=tmp_path)
+    assert again.returncode == 0 and again.stderr.count("is finished; skipping") == 2
