@@ -2,6 +2,7 @@
 
     lf-bench env                  # LeaderFollowerEnv vs mpe2's simple_tag_v3
     lf-bench env --compile        # also with the torch.compile'd step kernel
+    lf-bench train                # the real training loop: collect, sample, update; projected paper run
 
 Progress goes to stderr, the JSON to stdout (and to `--out` if given).
 """
@@ -115,6 +116,83 @@ def env_benchmark(args: argparse.Namespace) -> dict:
     return result
 
 
+def train_benchmark(args: argparse.Namespace) -> dict:
+    """Time the real loop (`lf_torchrl.train`'s parts) on the paper config and project a full run."""
+    from hydra import compose, initialize_config_dir
+    from torchrl.collectors import Collector
+
+    from lf_torchrl.config import CONF_DIR
+    from lf_torchrl.train import build, update
+
+    torch.set_num_threads(args.threads)
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=[f"device={args.device}", *args.overrides])
+    parts = build(cfg)
+    exp, algo = cfg.experiment, cfg.algo
+    frames_per_batch = exp.num_envs * exp.steps_per_batch
+    updates_per_batch = frames_per_batch // algo.frames_per_update
+    warm = -(-algo.learning_starts // frames_per_batch)  # batches that fill the buffer before updates start
+    collector = Collector(
+        parts.env,
+        parts.policy,
+        frames_per_batch=frames_per_batch,
+        total_frames=(warm + args.batches) * frames_per_batch,
+        device=cfg.device,
+        track_traj_ids=False,
+        auto_register_policy_transforms=False,
+    )
+    times = {"collect": 0.0, "extend": 0.0, "sample": 0.0, "update": 0.0}
+    sync = torch.cuda.synchronize if parts.env.device.type == "cuda" else (lambda: None)
+    tick = time.perf_counter()
+    for i, batch in enumerate(collector):
+        timed = i >= warm
+        now = time.perf_counter()
+        times["collect"] += (now - tick) * timed
+        parts.buffer.extend(batch.select(*parts.stored_keys).reshape(-1))
+        times["extend"] += (time.perf_counter() - now) * timed
+        if timed:
+            now = time.perf_counter()
+            samples = parts.buffer.sample(updates_per_batch * algo.batch_size).reshape(updates_per_batch, -1)
+            sync()
+            times["sample"] += time.perf_counter() - now
+            now = time.perf_counter()
+            for sample in samples.unbind(0):
+                update(parts, sample, algo.grad_clip)
+            sync()
+            times["update"] += time.perf_counter() - now
+            done = (i - warm + 1) * updates_per_batch
+            _log(f"batch {i - warm + 1}/{args.batches}: {times['update'] / done * 1e3:.1f} ms/update")
+        tick = time.perf_counter()
+    collector.shutdown()
+    frames = args.batches * frames_per_batch
+    rounds = args.batches * updates_per_batch
+    paper_frames = exp.episodes * parts.env.cfg.max_steps
+    paper_rounds = (paper_frames - algo.learning_starts) // algo.frames_per_update
+    per_frame = (times["collect"] + times["extend"]) / frames
+    per_round = (times["sample"] + times["update"]) / rounds
+    return {
+        "benchmark": "train",
+        "what": "the real lf-train loop on the paper config: Collector over the batched env with the exploring "
+        "policy, replay buffer extend/sample, MADDPG updates of all 4 agents (batch 1024) and soft target updates",
+        "projected_paper_run_s": round(paper_frames * per_frame + paper_rounds * per_round, 1),
+        "env_frames_per_s": round(frames / times["collect"], 1),
+        "update_rounds_per_s": round(rounds / times["update"], 2),
+        "breakdown_s_per_paper_run": {
+            "collect": round(paper_frames * times["collect"] / frames, 1),
+            "extend": round(paper_frames * times["extend"] / frames, 1),
+            "sample": round(paper_rounds * times["sample"] / rounds, 1),
+            "update": round(paper_rounds * times["update"] / rounds, 1),
+        },
+        "measured": {
+            "batches": args.batches,
+            "frames": frames,
+            "update_rounds": rounds,
+            **{k: round(v, 3) for k, v in times.items()},
+        },
+        "paper_run": {"frames": paper_frames, "update_rounds": paper_rounds, "num_envs": exp.num_envs},
+    }
+
+
 def _machine() -> dict:
     return {
         "cpu_count": os.cpu_count(),
@@ -139,10 +217,16 @@ def main(argv: list[str] | None = None) -> None:
     env.add_argument("--device", default="cpu")
     env.add_argument("--threads", type=int, default=os.cpu_count() or 1, help="torch intra-op threads")
     env.add_argument("--out", type=Path, help="also write the JSON here")
+    train = sub.add_parser("train", help="frames/s, update rounds/s and the projected time of a paper-protocol run")
+    train.add_argument("--batches", type=int, default=4, help="timed collector batches (after the warm-up fill)")
+    train.add_argument("--device", default="cpu")
+    train.add_argument("--threads", type=int, default=os.cpu_count() or 1, help="torch intra-op threads")
+    train.add_argument("--out", type=Path, help="also write the JSON here")
+    train.add_argument("overrides", nargs="*", help="Hydra overrides of the paper config, e.g. experiment.num_envs=200")
     args = parser.parse_args(argv)
     if args.device.startswith("cuda") and not torch.cuda.is_available():
         parser.error(f"--device {args.device}: CUDA is not available on this machine")
-    result = env_benchmark(args)
+    result = env_benchmark(args) if args.what == "env" else train_benchmark(args)
     result["machine"] = _machine()
     text = json.dumps(result, indent=2)
     print(text)

@@ -86,8 +86,8 @@ def build(cfg: DictConfig) -> Parts:
         actor_reg=algo.actor_reg,
         gumbel_tau=algo.gumbel_tau,
     )
-    actor_opt = torch.optim.Adam(loss.actor_parameters(), lr=algo.lr_actor)
-    critic_opt = torch.optim.Adam(loss.critic_parameters(), lr=algo.lr_critic)
+    actor_opt = torch.optim.Adam(loss.actor_parameters(), lr=algo.lr_actor, fused=True)
+    critic_opt = torch.optim.Adam(loss.critic_parameters(), lr=algo.lr_critic, fused=True)
     buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(algo.buffer_size, device=env.device))
     obs = [(g, "observation") for g in ("leader", "followers")]
     stored = [*obs, *env.action_keys, *(("next", *k) for k in obs), *(("next", *k) for k in env.reward_keys)]

@@ -88,10 +88,15 @@ def test_critic_target_by_hand() -> None:
         next_joint = torch.cat([next_forces[a] for a in range(4)], -1)
         x_next = torch.cat([joint_obs(td["next"]), next_joint], -1).expand(4, -1, -1)
         x = torch.cat([joint_obs(td), joint_action(td, False)], -1).expand(4, -1, -1)
-        with loss.target_critic_params.to_module(loss.critic):
-            q_next = loss.critic(x_next)
-        with loss.critic_params.to_module(loss.critic):
-            q = loss.critic(x)
+
+        def mlp(params, x):  # the critic as a plain MLP over [o, a], from its stacked weights
+            w = [params["net", "weights", str(i)] for i in range(3)]
+            b = [params["net", "biases", str(i)] for i in range(3)]
+            h = torch.relu(torch.bmm(x, w[0]) + b[0])
+            return torch.bmm(torch.relu(torch.bmm(h, w[1]) + b[1]), w[2]) + b[2]
+
+        q_next = mlp(loss.target_critic_params, x_next)
+        q = mlp(loss.critic_params, x)
         r = torch.cat([td["next", "leader", "reward"], td["next", "followers", "reward"]], 1).transpose(0, 1)
         expected = (q - (r + gamma * q_next)).pow(2).mean((1, 2))
     assert torch.allclose(loss(td)["critic_loss_per_agent"].detach(), expected, rtol=1e-5)

@@ -21,15 +21,7 @@ from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictParams
 from torchrl.objectives import LossModule
 
-from lf_torchrl.agents.models import (
-    Actors,
-    Critics,
-    JointLayout,
-    act,
-    joint_action,
-    joint_obs,
-    padded_obs,
-)
+from lf_torchrl.agents.models import Actors, Critics, JointLayout, act, joint_action, joint_obs, padded_obs
 
 
 class MADDPGLoss(LossModule):
@@ -80,43 +72,47 @@ class MADDPGLoss(LossModule):
         leader, followers = td.get(("next", "leader", "reward")), td.get(("next", "followers", "reward"))
         return torch.cat([leader, followers], 1).transpose(0, 1)
 
-    def _q(self, params: TensorDictBase, obs: torch.Tensor, joint_obs_: torch.Tensor, actions: torch.Tensor):
-        """Q of every agent. obs [A, B, max_obs]; joint_obs_ [B, joint_obs]; actions [A, B, joint_act]."""
-        A = self.layout.n_agents
+    def _critic_inputs(self, td: TensorDictBase, padded: torch.Tensor) -> torch.Tensor:
+        """What each Q_i observes: the joint observation [B, joint_obs] (MADDPG) or its own [A, B, max_obs]."""
+        return joint_obs(td) if self.centralised else padded
+
+    def _critic_actions(self, actions: torch.Tensor) -> torch.Tensor:
+        """Joint actions [A, B, joint_act] as each Q_i takes them: all (MADDPG) or its own slot, left-aligned."""
         if self.centralised:
-            x = torch.cat([joint_obs_.expand(A, -1, -1), actions], -1)
-        else:  # each agent's own observation and own action (its slot of the joint action, left-aligned)
-            own = [actions[a][:, self.action_slots[a, 0]] for a in range(A)]
-            own = torch.stack([F.pad(o, (0, self.layout.max_act - o.shape[-1])) for o in own])
-            x = torch.cat([obs, own], -1)
-        with params.to_module(self.critic):
-            return self.critic(x)
+            return actions
+        own = [actions[a][:, self.action_slots[a, 0]] for a in range(self.layout.n_agents)]
+        return torch.stack([F.pad(o, (0, self.layout.max_act - o.shape[-1])) for o in own])
 
     # ---------------------------------------------------------------- the losses
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
         A = self.layout.n_agents
         obs, next_obs = padded_obs(td, self.layout), padded_obs(td.get("next"), self.layout)
-        o, o_next = joint_obs(td), joint_obs(td.get("next"))
-        buffer_actions = joint_action(td, self.commands)  # [B, joint_act]
+        buffer_actions = joint_action(td, self.commands).expand(A, -1, -1)  # [A, B, joint_act]
 
         with torch.no_grad():
             with self.target_actor_params.to_module(self.actor):
                 raw_next = self.actor(next_obs)
             next_actions = torch.cat(act(raw_next, self.layout, "train", 0.0, self.gumbel_tau), -1)
-            q_next = self._q(self.target_critic_params, next_obs, o_next, next_actions.expand(A, -1, -1))
+            with self.target_critic_params.to_module(self.critic):
+                observed_next = self.critic.observe(self._critic_inputs(td.get("next"), next_obs))
+                q_next = self.critic(observed_next, self._critic_actions(next_actions.expand(A, -1, -1)))
             terminated = td.get(("next", "terminated")).to(q_next.dtype)  # [B, 1]: always 0 here
             target = self._rewards(td) + self.gamma * (1.0 - terminated) * q_next
 
-        q = self._q(self.critic_params, obs, o, buffer_actions.expand(A, -1, -1))
+        with self.critic_params.to_module(self.critic):
+            observed = self.critic.observe(self._critic_inputs(td, obs))
+            q = self.critic(observed, self._critic_actions(buffer_actions))
         critic_loss = (q - target).pow(2).mean((1, 2))  # [A]
 
         with self.actor_params.to_module(self.actor):
             raw = self.actor(obs)
-        fresh = torch.cat(act(raw, self.layout, "train", 0.0, self.gumbel_tau), -1)  # [B, joint_act]
-        # Agent i's critic gets agent i's fresh action and everyone else's from the buffer.
-        mixed = torch.where(self.action_slots, fresh.expand(A, -1, -1), buffer_actions.expand(A, -1, -1))
-        q_fresh = self._q(self.critic_params.detach(), obs, o, mixed)
+        fresh = torch.cat(act(raw, self.layout, "train", 0.0, self.gumbel_tau), -1).expand(A, -1, -1)
+        # Agent i's critic gets agent i's fresh action and everyone else's from the buffer; the critic is
+        # frozen here (detached weights and observation term), so this loss trains the actors only.
+        mixed = torch.where(self.action_slots, fresh, buffer_actions)
+        with self.critic_params.detach().to_module(self.critic):
+            q_fresh = self.critic(observed.detach(), self._critic_actions(mixed))
         reg = (raw.pow(2) * self.own_outputs).sum(-1) / self.own_outputs.sum(-1)  # [A, B]
         actor_loss = -q_fresh.mean((1, 2)) + self.actor_reg * reg.mean(-1)  # [A]
 

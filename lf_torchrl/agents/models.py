@@ -44,11 +44,20 @@ class AgentEnsemble(nn.Module):
             self.weights.append(nn.Parameter(torch.empty(n_slots, fan_in, fan_out).uniform_(-bound, bound)))
             self.biases.append(nn.Parameter(torch.empty(n_slots, 1, fan_out).uniform_(-bound, bound)))
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
+    def layer(self, i: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """Weight [A, in, out] and bias [A, 1, out] of layer `i`, one slice per agent."""
+        w, b = self.weights[i], self.biases[i]
+        if self.shared:
+            w, b = w.index_select(0, self.slots), b.index_select(0, self.slots)
+        return w, b
+
+    def forward(self, x: torch.Tensor, start: int = 0) -> torch.Tensor:
+        """Layers from `start` on; with `start=1`, x is the first layer's pre-activation [A, B, hidden]."""
+        if start:
+            x = F.relu(x)
         last = len(self.weights) - 1
-        for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
-            if self.shared:
-                w, b = w.index_select(0, self.slots), b.index_select(0, self.slots)
+        for i in range(start, last + 1):
+            w, b = self.layer(i)
             x = torch.baddbmm(b, x, w)
             if i < last:
                 x = F.relu(x)
@@ -129,15 +138,28 @@ class Actors(nn.Module):
 
 
 class Critics(nn.Module):
-    """Every predator's Q: [A, B, in] -> [A, B, 1], with in = joint obs + joint action (MADDPG) or own (IDDPG)."""
+    """Every predator's Q(o, a): observations and actions in, [A, B, 1] out.
+
+    MADDPG (`centralised`): every Q_i sees the joint observation and joint action; IDDPG: its own.
+    The first layer is split into an observation part and an action part, so the update computes
+    the observation part once and reuses it for the actor's pass, where only the actions change.
+    """
 
     def __init__(self, layout: JointLayout, hidden: tuple[int, ...], centralised: bool, share_follower_params: bool):
         super().__init__()
-        in_dim = layout.joint_obs + layout.joint_act if centralised else layout.max_obs + layout.max_act
-        self.net = AgentEnsemble(agent_slots(layout.n_agents, share_follower_params), in_dim, 1, hidden)
+        self.obs_dim = layout.joint_obs if centralised else layout.max_obs
+        act_dim = layout.joint_act if centralised else layout.max_act
+        self.net = AgentEnsemble(agent_slots(layout.n_agents, share_follower_params), self.obs_dim + act_dim, 1, hidden)
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.net(x)
+    def observe(self, obs: torch.Tensor) -> torch.Tensor:
+        """First-layer pre-activation of the observations, bias included: [B, D] (shared) or [A, B, D] -> [A, B, H]."""
+        w, b = self.net.layer(0)
+        return torch.matmul(obs, w[:, : self.obs_dim]) + b
+
+    def forward(self, observed: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """Q from `observe(obs)` [A, B, H] and actions [A, B, act_dim]: [A, B, 1]."""
+        w, _ = self.net.layer(0)
+        return self.net(torch.baddbmm(observed, actions, w[:, self.obs_dim :]), start=1)
 
 
 def padded_obs(td: TensorDictBase, layout: JointLayout) -> torch.Tensor:
@@ -182,9 +204,21 @@ def act(raw: torch.Tensor, layout: JointLayout, mode: str, noise_std: float, tau
         if mode == "greedy":
             command = F.one_hot(logits.argmax(-1), N_COMMANDS).to(logits.dtype)
         else:
-            command = F.gumbel_softmax(logits, tau=tau, hard=True)
+            command = gumbel_straight_through(logits, tau)
         actions[0] = torch.cat([force[0], command], -1)
     return actions
+
+
+def gumbel_straight_through(logits: torch.Tensor, tau: float) -> torch.Tensor:
+    """Gumbel-softmax with a hard one-hot forward and the soft sample's gradient (straight-through).
+
+    The same estimator as `F.gumbel_softmax(hard=True)`; the noise is drawn as -log(-log U) because
+    torch's `exponential_` sampler is about 3x slower on the CPU, and this runs twice per update.
+    """
+    uniform = torch.rand_like(logits).clamp_(min=torch.finfo(logits.dtype).tiny)
+    soft = ((logits - uniform.log_().neg_().log_()) / tau).softmax(-1)
+    hard = F.one_hot(soft.argmax(-1), logits.shape[-1]).to(soft.dtype)
+    return hard - soft.detach() + soft
 
 
 class Policy(TensorDictModuleBase):
