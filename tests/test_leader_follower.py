@@ -112,7 +112,8 @@ def test_each_command_pushes_the_followers(command: int) -> None:
 def test_non_com_has_no_command_and_no_push() -> None:
     env = still_env("noncom")
     assert "command" not in env.observation_layout("followers")
-    place(env, (0.0, 0.0), [(0.3, 0.4), (-0.6, 0.0), (0.0, -0.2)], (0.9, -0.9))
+    pos = torch.tensor([(0.0, 0.0), (0.3, 0.4), (-0.6, 0.0), (0.0, -0.2), (0.9, -0.9)])
+    env.set_entities(pos[None], command=COMMANDS.index("come on"))  # a stale command must not push either
     env.step(zero_actions(env))
     assert env.velocities.abs().sum() == 0
 
@@ -154,6 +155,7 @@ def test_partial_reset_touches_only_masked_games() -> None:
     td = env.reset()
     for _ in range(5):
         td = env.step(env.rand_action(td))["next"]
+    td = env.step(zero_actions(env, command=COMMANDS.index("up")).update(td.select(*env.observation_keys)))["next"]
     before_pos, before_vel, before_t = env.positions, env.velocities, env._t.clone()
     mask = torch.tensor([[False], [True], [False]])
     out = env.reset(td.update({"_reset": mask}))
@@ -163,6 +165,8 @@ def test_partial_reset_touches_only_masked_games() -> None:
     assert not torch.equal(after_pos[1], before_pos[1]) and after_vel[1].abs().sum() == 0
     assert env._t.tolist() == [before_t[0].item(), 0, before_t[2].item()]
     assert torch.equal(out["leader", "position"][:, 0], after_pos[:, 0])
+    command = out["followers", "observation"][:, 0, env.observation_layout("followers")["command"]]
+    assert command.argmax(-1).tolist() == [COMMANDS.index("up"), 0, COMMANDS.index("up")]  # reset game: "free"
 
 
 def test_a_collector_runs_the_env_unchanged() -> None:
@@ -241,7 +245,8 @@ def test_compiled_kernel_matches_eager() -> None:
     """`compile_kernel=True` runs the same game (torch.compile of the pure step), to float rounding."""
     outs = []
     for compiled in (False, True):
-        env = LeaderFollowerEnv(num_envs=16, seed=3, curriculum=20, compile_kernel=compiled)
+        # 5-step episodes and a 40-episode curriculum: the rollout crosses the switch to escaping.
+        env = LeaderFollowerEnv({"max_steps": 5}, num_envs=16, seed=3, curriculum=40, compile_kernel=compiled)
         torch.manual_seed(0)
         outs.append(env.rollout(30, break_when_any_done=False))
     eager, compiled = outs
@@ -264,3 +269,85 @@ def test_matmul_and_gather_observations_are_identical() -> None:
     for group in ("leader", "followers"):
         assert torch.equal(outs[0]["next", group, "observation"], outs[1]["next", group, "observation"])
     assert outs[0]["next", "followers", "observation"].is_contiguous()
+
+
+def test_default_mpe_integrator_moves_with_the_new_velocity_in_the_env() -> None:
+    """One env step from a moving state: v' = v (1 - damping) + F dt, then p' = p + v' dt (original MPE)."""
+    env = still_env()
+    pos = torch.tensor([(0.0, 0.0), (0.5, 0.5), (-0.5, 0.5), (0.5, -0.5), (-0.8, -0.8)])
+    vel = torch.tensor([(0.4, 0.0), (0.0, 0.2), (0.0, 0.0), (0.1, 0.1), (0.0, 0.0)])
+    env.set_entities(pos[None], vel[None], command=0)
+    td = zero_actions(env)
+    td["leader", "action"][:] = torch.tensor([1.0, 0.0])
+    env.step(td)
+    v_leader = torch.tensor([0.4 * 0.75 + 3.0 * 0.1, 0.0])
+    assert torch.allclose(env.velocities[0, 0], v_leader)
+    assert torch.allclose(env.positions[0, 0], v_leader * 0.1)
+    assert torch.allclose(env.positions[0, 1], pos[1] + vel[1] * 0.75 * 0.1)
+    mpe2 = still_env(physics={"contact_force": 0.0, "integrator": "mpe2"})
+    mpe2.set_entities(pos[None], vel[None], command=0)
+    mpe2.step(td)
+    assert torch.allclose(mpe2.positions[0, 0], pos[0] + vel[0] * 0.1)  # position first: the old velocity
+
+
+def test_capture_and_penalty_are_judged_after_the_move() -> None:
+    """A predator that reaches the prey (or leaves the field) during the step is paid (or charged) for it."""
+    env = still_env()
+    pos = torch.tensor([(0.0, 0.0), (0.6, 0.6), (-0.6, 0.6), (0.87, -0.6), (0.18, 0.0)])
+    vel = torch.tensor([(1.0, 0.0), (0.0, 0.0), (0.0, 0.0), (1.0, 0.0), (0.0, 0.0)])
+    td = env.set_entities(pos[None], vel[None], command=0)
+    assert not td["leader", "captured"].any()  # 0.18 apart before the step
+    out = env.step(zero_actions(env))["next"]  # the leader moves 0.075 closer: 0.105 < 0.125
+    assert out["leader", "captured"].all()
+    assert out["leader", "reward"].item() == pytest.approx(5.0)
+    # follower 2 moves from x = 0.87 to 0.945: charged 10 * 0.045 (plus the leader's capture, paid to it)
+    assert out["followers", "reward"][0, 2, 0].item() == pytest.approx(5.0 - 0.45, abs=1e-5)
+
+
+def test_respawn_moves_a_caught_prey_and_stops_it() -> None:
+    env = still_env(num_envs=2, capture={"respawn": True})
+    pos = torch.tensor(
+        [
+            [(0.1, 0.0), (0.6, 0.6), (-0.6, 0.6), (0.6, -0.6), (0.0, 0.0)],
+            [(0.5, 0.0), (0.6, 0.6), (-0.6, 0.6), (0.6, -0.6), (0.0, 0.0)],
+        ]
+    )
+    vel = torch.zeros(2, 5, 2)
+    vel[:, 4] = torch.tensor([0.05, 0.0])
+    env.set_entities(pos, vel, command=0)
+    out = env.step(zero_actions(env))["next"]
+    assert out["leader", "captured"][:, 0, 0].tolist() == [True, False]
+    assert out["leader", "reward"][0].item() == pytest.approx(5.0)  # paid once, for the capture
+    assert not torch.allclose(env.positions[0, 4], torch.zeros(2), atol=0.05)  # game 0's prey jumped
+    assert torch.equal(env.velocities[0, 4], torch.zeros(2))
+    assert torch.allclose(env.positions[1, 4], torch.tensor([0.05 * 0.75 * 0.1, 0.0]))  # game 1: drifts, damped
+    assert torch.equal(out["prey_position"], env.positions[:, 4])
+
+
+@pytest.mark.parametrize("capturer", [1, 2, 3])
+def test_each_follower_alone_is_paid_as_the_capturer(capturer: int) -> None:
+    env = still_env("case2")
+    pos = torch.tensor([(0.6, 0.0), (0.6, 0.6), (-0.6, 0.6), (0.6, -0.6), (0.0, 0.0)])
+    pos[capturer] = torch.tensor([0.0, 0.1])
+    env.set_entities(pos[None], command=0)
+    out = env.step(zero_actions(env))["next"]
+    expected = [2.0, 2.0, 2.0]
+    expected[capturer - 1] = 4.0
+    assert out["followers", "reward"][0, :, 0].tolist() == expected and out["leader", "reward"].item() == 4.0
+    assert out["followers", "captured"][0, :, 0].tolist() == [j == capturer - 1 for j in range(3)]
+
+
+def test_obstacles_push_agents_and_appear_in_observations() -> None:
+    env = still_env(num_obstacles=1, physics={"contact_force": 100.0})
+    # the leader overlaps the obstacle (0.075 + 0.2 = 0.275 > 0.27): pushed left, along the centre line
+    pos = torch.tensor([(0.0, 0.0), (0.6, 0.6), (-0.6, 0.6), (0.6, -0.6), (-0.9, -0.9), (0.27, 0.0)])
+    td = env.set_entities(pos[None], command=0)
+    layout = env.observation_layout("leader")
+    assert torch.allclose(td["leader", "observation"][0, 0, layout["obstacles_rel_pos"]], pos[5] - pos[0])
+    f_layout = env.observation_layout("followers")
+    assert torch.allclose(td["followers", "observation"][0, 1, f_layout["obstacles_rel_pos"]], pos[5] - pos[2])
+    assert torch.equal(td["obstacle_position"][0, 0], pos[5])
+    env.step(zero_actions(env))
+    push = 100.0 * 1e-3 * math.log1p(math.exp((0.275 - 0.27) / 1e-3))  # k * softplus(penetration / k)
+    assert env.velocities[0, 0].tolist() == pytest.approx([-push * 0.1, 0.0], rel=1e-4)
+    assert torch.equal(env.positions[0, 5], pos[5])

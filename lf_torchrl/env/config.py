@@ -9,10 +9,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from omegaconf import OmegaConf
+from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 INTEGRATORS = ("mpe", "mpe2")
@@ -109,7 +110,9 @@ class EnvConfig:
 
     def check(self, prefix: str = "env") -> None:
         _require(
-            isinstance(self.n_followers, int) and 1 <= self.n_followers <= MAX_FOLLOWERS,
+            isinstance(self.n_followers, int)
+            and not isinstance(self.n_followers, bool)
+            and 1 <= self.n_followers <= MAX_FOLLOWERS,
             f"{prefix}.n_followers",
             self.n_followers,
             f"an integer from 1 to {MAX_FOLLOWERS}",
@@ -187,7 +190,7 @@ class CurriculumConfig:
 
     def check(self, prefix: str = "curriculum") -> None:
         _require(
-            isinstance(self.episodes, int) and self.episodes >= 0,
+            isinstance(self.episodes, int) and not isinstance(self.episodes, bool) and self.episodes >= 0,
             f"{prefix}.episodes",
             self.episodes,
             "an integer >= 0",
@@ -197,15 +200,18 @@ class CurriculumConfig:
 def to_config(cls: type, value: Any, key: str) -> Any:
     """Build a checked `cls` from an instance, a mapping (dict or OmegaConf node) or None.
 
-    OmegaConf does the key and type checking, so an unknown key fails with its own message.
+    OmegaConf does the key and type checking; its errors are re-raised naming the full key.
     """
     if value is None:
         return cls()
     if isinstance(value, cls):
         value.check(key)
         return value
+    if not isinstance(value, Mapping | DictConfig):
+        raise ValueError(f"{key}={value!r} is not allowed: a {cls.__name__}, a mapping of its keys, or None")
     try:
         merged = OmegaConf.merge(OmegaConf.structured(cls), value)
     except OmegaConfBaseException as err:
-        raise ValueError(f"{key}: {err}".splitlines()[0]) from None
+        where = f"{key}.{err.full_key}" if getattr(err, "full_key", None) else key
+        raise ValueError(f"{where}: {str(err.msg).splitlines()[0]}") from None
     return OmegaConf.to_object(merged)

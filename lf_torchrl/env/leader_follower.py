@@ -33,7 +33,7 @@ class LeaderFollowerEnv(EnvBase):
 
     Groups and keys (B = num_envs, n = n_followers, O = num_obstacles):
 
-    - `("leader", "observation")` [B, 1, 6 + 2O + 4n]: self vel (2), self pos (2), obstacle rel pos (2O),
+    - `("leader", "observation")` [B, 1, 8 + 2O + 4n]: self vel (2), self pos (2), obstacle rel pos (2O),
       followers' rel pos (2n), followers' vel (2n), prey rel pos (2), prey vel (2).
     - `("followers", "observation")` [B, n, ...]: self vel (2), self pos (2), obstacle rel pos (2O),
       [leader rel pos (2), leader vel (2) if `follower_sees_leader`], other followers' rel pos (2(n-1)),
@@ -44,7 +44,7 @@ class LeaderFollowerEnv(EnvBase):
       pushes every follower with `comm_force` in this step and appears in the next observation.
     - `(group, "reward")` [.., 1]; root `done` / `terminated` / `truncated` [B, 1] (truncation only).
     - Per-step info: `(group, "captured")` [.., 1] bool, `("followers", "sees_prey")` [B, n, 1] bool,
-      `(group, "position")` [.., 2] and `"prey_position"` [B, 2].
+      `(group, "position")` [.., 2], `"prey_position"` [B, 2] and, with obstacles, `"obstacle_position"` [B, O, 2].
 
     `observation_layout(group)` gives the same slices by name. Relative positions are other - self.
     The curriculum covers the first `curriculum.episodes` episodes started across the whole batch.
@@ -73,7 +73,7 @@ class LeaderFollowerEnv(EnvBase):
         self.reward_cfg: RewardConfig = (
             reward_case(reward) if isinstance(reward, str) else to_config(RewardConfig, reward, "reward")
         )
-        if isinstance(curriculum, int):
+        if isinstance(curriculum, int) and not isinstance(curriculum, bool):
             curriculum = CurriculumConfig(episodes=curriculum)
         self.curriculum_cfg: CurriculumConfig = to_config(CurriculumConfig, curriculum, "curriculum")
         self.render_mode = render_mode
@@ -94,7 +94,7 @@ class LeaderFollowerEnv(EnvBase):
         self._pos = torch.zeros(2, E, B, device=self.device)
         self._vel = torch.zeros(2, E, B, device=self.device)
         self._t = torch.zeros(B, dtype=torch.long, device=self.device)
-        self._command = torch.zeros(B, N_COMMANDS, device=self.device)
+        self._command = self._free_command().expand(B, -1).clone()
         self._in_curriculum = torch.zeros(B, dtype=torch.bool, device=self.device)
         self._curriculum_over = self.curriculum_cfg.episodes == 0
         self.episodes_started = 0  # over the whole batch; drives the curriculum
@@ -214,6 +214,8 @@ class LeaderFollowerEnv(EnvBase):
             shape=(B,),
             device=dev,
         )
+        if self.cfg.num_obstacles:
+            self.observation_spec["obstacle_position"] = Unbounded((B, self.cfg.num_obstacles, 2), device=dev)
         leader_actions = {"action": Bounded(-1.0, 1.0, (B, 1, 2), device=dev)}
         if self.commands:
             leader_actions["command"] = OneHot(N_COMMANDS, (B, 1, N_COMMANDS), dtype=torch.float32, device=dev)
@@ -413,7 +415,7 @@ class LeaderFollowerEnv(EnvBase):
             "follower_obs": follower_obs,
             "caught": caught.T,
             "sees": seen.T > 0,
-            "positions": pos[:, : P + 1].permute(2, 1, 0),  # [B, P + 1, 2]
+            "positions": pos.permute(2, 1, 0),  # [B, E, 2]
         }
         if rewards:
             caught_f = caught.to(pos.dtype)
@@ -452,18 +454,17 @@ class LeaderFollowerEnv(EnvBase):
         done = out.get("done")
         if done is None:
             done = torch.zeros(B, 1, dtype=torch.bool, device=self.device)
-        return TensorDict(
-            {
-                "leader": TensorDict(leader, batch_size=(B, 1), device=self.device),
-                "followers": TensorDict(followers, batch_size=(B, n), device=self.device),
-                "prey_position": positions[:, P],
-                "done": done,
-                "terminated": torch.zeros_like(done),
-                "truncated": done,
-            },
-            batch_size=self.batch_size,
-            device=self.device,
-        )
+        out_td = {
+            "leader": TensorDict(leader, batch_size=(B, 1), device=self.device),
+            "followers": TensorDict(followers, batch_size=(B, n), device=self.device),
+            "prey_position": positions[:, P],
+            "done": done,
+            "terminated": torch.zeros_like(done),
+            "truncated": done,
+        }
+        if self.cfg.num_obstacles:
+            out_td["obstacle_position"] = positions[:, P + 1 :]
+        return TensorDict(out_td, batch_size=self.batch_size, device=self.device)
 
     # ---------------------------------------------------------------- state access (tests, evaluation)
 
