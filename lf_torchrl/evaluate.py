@@ -1,6 +1,20 @@
-"""Evaluation: captures by capturer under a policy, deterministic and batched."""
+"""Evaluation: captures by capturer under a policy, deterministic and batched; `lf-evaluate`.
+
+    lf-evaluate run=outputs/train/case1_maddpg_seed0            # -> <run>/eval.json
+    lf-evaluate sweep=outputs/sweeps/<date> episodes=2000        # every run of a sweep
+
+The paper's protocol (SPEC §6): 100,000 steps with the deterministic policy, no curriculum, here
+2,000 games of one 50-step episode each from a fixed seed, beside the same count for random-action
+predators and for the run's untrained initial actors, in the same games.
+"""
 
 from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from pathlib import Path
 
 import torch
 from tensordict import TensorDictBase
@@ -8,6 +22,8 @@ from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
+
+EVAL_SEED = 20_190_701  # the evaluation games: the same for every run and baseline
 
 
 class RandomPolicy(TensorDictModuleBase):
@@ -23,29 +39,125 @@ class RandomPolicy(TensorDictModuleBase):
 
 
 @torch.no_grad()
-def capture_stats(policy: TensorDictModuleBase, env: LeaderFollowerEnv, seed: int, episodes: int = 1) -> dict:
-    """Run `episodes` full episodes of every game greedily from a fixed seed; captures by capturer.
+def capture_stats(
+    policy: TensorDictModuleBase, env: LeaderFollowerEnv, seed: int, episodes: int = 1, record: int = 0
+) -> dict:
+    """`episodes` full episodes of every game, greedy, from a fixed seed: captures by capturer.
 
-    Returns totals and per-episode means: `captures_per_episode`, `leader_captures_per_episode`,
-    `follower_captures_per_episode`, `follower_sees_prey` (share of follower-steps that see the prey).
+    Per-episode means (and their spread over episodes) of all captures, the leader's and the
+    followers' (each follower's too), and the share of follower-steps that see the prey. With
+    `record` > 0 the first `record` games' first episode is kept as trajectories for loci plots.
     """
     env.set_seed(seed)
     td = env.reset()
-    leader = followers = seen = 0.0
-    steps = episodes * env.cfg.max_steps
+    B, n, T = env.batch_size[0], env.n_followers, env.cfg.max_steps
+    per_episode = torch.zeros(episodes, B, 1 + n, device=env.device)  # captures by leader, followers
+    seen = torch.zeros((), device=env.device)
+    paths = []
     with set_exploration_type(ExplorationType.DETERMINISTIC):
-        for _ in range(steps):
-            td = env.step(policy(td))["next"]
-            leader += td["leader", "captured"].sum().item()
-            followers += td["followers", "captured"].sum().item()
-            seen += td["followers", "sees_prey"].float().mean().item()
-            if td["done"].any():
-                td = env.reset()
-    n_episodes = episodes * env.batch_size[0]
-    return {
-        "episodes": n_episodes,
-        "captures_per_episode": (leader + followers) / n_episodes,
-        "leader_captures_per_episode": leader / n_episodes,
-        "follower_captures_per_episode": followers / n_episodes,
-        "follower_sees_prey": seen / steps,
+        for e in range(episodes):
+            for _ in range(T):
+                if e == 0 and record:
+                    paths.append(_snapshot(td, record))
+                td = env.step(policy(td))["next"]
+                per_episode[e, :, :1] += td["leader", "captured"][..., 0]
+                per_episode[e, :, 1:] += td["followers", "captured"][..., 0]
+                seen += td["followers", "sees_prey"].float().mean()
+            td = env.reset()
+    counts = per_episode.flatten(0, 1).cpu()  # [episodes * B, 1 + n]
+    total = counts.sum(-1)
+    out = {
+        "episodes": counts.shape[0],
+        "steps": counts.shape[0] * T,
+        "captures": int(total.sum()),
+        "captures_per_episode": total.mean().item(),
+        "captures_per_episode_std": total.std().item() if counts.shape[0] > 1 else 0.0,
+        "captures_per_episode_ci95": 1.96 * total.std().item() / math.sqrt(counts.shape[0])
+        if counts.shape[0] > 1
+        else 0.0,
+        "leader_captures_per_episode": counts[:, 0].mean().item(),
+        "follower_captures_per_episode": counts[:, 1:].sum(-1).mean().item(),
+        "each_follower_captures_per_episode": counts[:, 1:].mean(0).tolist(),
+        "leader_share": (counts[:, 0].sum() / total.sum().clamp_min(1)).item(),
+        "follower_sees_prey": seen.item() / (episodes * T),
     }
+    if record:
+        out["trajectories"] = _stack_paths(paths)
+    return out
+
+
+def _snapshot(td: TensorDictBase, games: int) -> dict:
+    return {
+        "leader": td["leader", "position"][:games, 0].tolist(),
+        "followers": td["followers", "position"][:games].tolist(),
+        "prey": td["prey_position"][:games].tolist(),
+        "sees": td["followers", "sees_prey"][:games, :, 0].tolist(),
+    }
+
+
+def _stack_paths(paths: list[dict]) -> list[dict]:
+    """Per game: lists over time of leader [T, 2], followers [T, n, 2], prey [T, 2], sees [T, n]."""
+    games = len(paths[0]["prey"])
+    return [{k: [step[k][g] for step in paths] for k in paths[0]} for g in range(games)]
+
+
+def evaluate_run(run_dir: Path, episodes: int = 2000, seed: int = EVAL_SEED, record: int = 4) -> dict:
+    """eval.json of one run: the final checkpoint's greedy policy, random predators, the untrained actors."""
+    from omegaconf import OmegaConf
+
+    from lf_torchrl import checkpoint
+    from lf_torchrl.train import build
+
+    payload = checkpoint.load(run_dir / checkpoint.CHECKPOINT)
+    cfg = OmegaConf.create(payload["config"])
+    cfg.experiment.eval_games = 1  # build() makes a small in-training eval env we do not use
+    untrained = build(cfg)  # seeded as the run was: its initial actors
+    trained = build(cfg)
+    trained.loss.load_state_dict(payload["loss"])
+    env = LeaderFollowerEnv(cfg.env, cfg.reward, 0, num_envs=episodes, device=cfg.device, seed=seed)
+    start = time.perf_counter()
+    result = {
+        "run": str(run_dir),
+        "reward": cfg.reward.name,
+        "algo": cfg.algo.name,
+        "seed": cfg.seed,
+        "trained_episodes": payload["progress"]["frames"] // env.cfg.max_steps,
+        "eval_seed": seed,
+        "trained": capture_stats(trained.policy, env, seed, record=record),
+    }
+    result["eval_wall_s"] = round(time.perf_counter() - start, 3)
+    result["random"] = capture_stats(RandomPolicy(env), env, seed)
+    result["untrained"] = capture_stats(untrained.policy, env, seed)
+    result["trained_over_random"] = result["trained"]["captures_per_episode"] / max(
+        result["random"]["captures_per_episode"], 1e-9
+    )
+    (run_dir / "eval.json").write_text(json.dumps(result, indent=2) + "\n")
+    return result
+
+
+def main(argv: list[str] | None = None) -> None:
+    """`lf-evaluate run=<dir> | sweep=<dir> [episodes=2000] [seed=...]`."""
+    args = dict(a.split("=", 1) for a in (sys.argv[1:] if argv is None else argv) if "=" in a)
+    unknown = set(args) - {"run", "sweep", "episodes", "seed"}
+    if unknown or not ({"run", "sweep"} & set(args)):
+        raise SystemExit(
+            f"usage: lf-evaluate run=<run dir> | sweep=<sweep dir> [episodes=N] [seed=S]; got {unknown or args}"
+        )
+    runs = (
+        [Path(args["run"])] if "run" in args else sorted(p.parent for p in Path(args["sweep"]).glob("*/checkpoint.pt"))
+    )
+    if not runs:
+        raise SystemExit(f"sweep={args['sweep']}: no run with a checkpoint.pt under it")
+    for run_dir in runs:
+        res = evaluate_run(run_dir, int(args.get("episodes", 2000)), int(args.get("seed", EVAL_SEED)))
+        t, r = res["trained"], res["random"]
+        print(
+            f"{run_dir}: {t['captures_per_episode']:.2f} captures/episode "
+            f"(leader {t['leader_captures_per_episode']:.2f}, followers {t['follower_captures_per_episode']:.2f}); "
+            f"random {r['captures_per_episode']:.2f} -> {res['trained_over_random']:.1f}x; {res['eval_wall_s']} s",
+            file=sys.stderr,
+        )
+
+
+if __name__ == "__main__":
+    main()

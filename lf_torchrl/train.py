@@ -42,6 +42,12 @@ from lf_torchrl.evaluate import capture_stats
 EVAL_SEED = 1_000_003  # the in-training evaluation replays the same games every time
 SHAPING_SECTIONS = ("env", "reward", "curriculum", "algo", "experiment")  # a resumed run must match these
 PER_PROCESS = ("experiment.stop_after_batches",)  # ... except these, which belong to one process
+EVAL_COLUMNS = (
+    "captures_per_episode",
+    "leader_captures_per_episode",
+    "follower_captures_per_episode",
+    "follower_sees_prey",
+)
 
 
 @dataclass
@@ -275,7 +281,7 @@ def train(cfg: DictConfig, run_dir: Path, resume_from: dict | None = None) -> di
             row["q_mean"] = losses["q_mean"].item()
         if eval_every and (episodes // eval_every > before // eval_every or episodes >= exp.episodes):
             stats = capture_stats(parts.policy, parts.eval_env, EVAL_SEED)
-            row.update({f"eval_{k}": v for k, v in stats.items() if k != "episodes"})
+            row.update({f"eval_{k}": stats[k] for k in EVAL_COLUMNS})
         metrics.append(row)
         if logger is not None:
             for key, value in row.items():

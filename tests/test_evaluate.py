@@ -1,0 +1,77 @@
+"""Evaluation counts against cases with a known answer, and lf-evaluate on a trained run."""
+
+import json
+from pathlib import Path
+
+import pytest
+from tensordict.nn import TensorDictModuleBase
+
+from lf_torchrl.env.leader_follower import LeaderFollowerEnv
+from lf_torchrl.evaluate import capture_stats, evaluate_run, main
+from scenes import STILL, zero_actions
+
+
+class StandStill(TensorDictModuleBase):
+    """A scripted policy: no force, command "free"."""
+
+    def __init__(self, env: LeaderFollowerEnv) -> None:
+        super().__init__()
+        self.env, self.in_keys, self.out_keys = env, [], list(env.action_keys)
+
+    def forward(self, td):
+        return td.update(zero_actions(self.env))
+
+
+def test_everyone_on_the_prey_captures_every_step() -> None:
+    """All bodies start within 1e-3 of the centre, nothing moves: 4 captures a step, 200 an episode."""
+    env = LeaderFollowerEnv({**STILL, "init_range": 1e-3, "max_steps": 50}, curriculum=0, num_envs=3, seed=0)
+    stats = capture_stats(StandStill(env), env, seed=1, episodes=2, record=2)
+    assert stats["episodes"] == 6 and stats["steps"] == 300
+    assert stats["captures"] == 6 * 200 and stats["captures_per_episode"] == 200.0
+    assert stats["leader_captures_per_episode"] == 50.0 and stats["follower_captures_per_episode"] == 150.0
+    assert stats["each_follower_captures_per_episode"] == [50.0, 50.0, 50.0]
+    assert stats["leader_share"] == pytest.approx(0.25) and stats["follower_sees_prey"] == pytest.approx(1.0)
+    assert stats["captures_per_episode_std"] == 0.0
+    paths = stats["trajectories"]
+    assert len(paths) == 2 and len(paths[0]["prey"]) == 50 and len(paths[0]["followers"][0]) == 3
+
+
+def test_sight_and_touch_are_counted_apart() -> None:
+    """With view_radius 0 followers never see the prey, even while they sit on it and catch it every step."""
+    cfg = {**STILL, "init_range": 1e-3, "view_radius": 0.0}
+    env = LeaderFollowerEnv(cfg, curriculum=0, num_envs=2, seed=0)
+    stats = capture_stats(StandStill(env), env, seed=1)
+    assert stats["follower_sees_prey"] == 0.0 and stats["captures_per_episode"] == 200.0
+
+
+@pytest.fixture(scope="module")
+def trained_run(tmp_path_factory) -> Path:
+    from hydra import compose, initialize_config_dir
+    from test_train import TINY
+
+    from lf_torchrl.config import CONF_DIR
+    from lf_torchrl.train import run
+
+    run_dir = tmp_path_factory.mktemp("run")
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        run(compose(config_name="config", overrides=TINY), run_dir)
+    return run_dir
+
+
+def test_lf_evaluate_writes_eval_json_with_baselines(trained_run: Path) -> None:
+    main([f"run={trained_run}", "episodes=40"])
+    result = json.loads((trained_run / "eval.json").read_text())
+    for section in ("trained", "random", "untrained"):
+        assert result[section]["episodes"] == 40 and result[section]["steps"] == 2000
+    assert result["trained_episodes"] == 16 and len(result["trained"]["trajectories"]) == 4
+    again = evaluate_run(trained_run, episodes=40)
+    assert again["trained"] == result["trained"]  # a fixed evaluation seed: the same numbers
+
+
+def test_lf_evaluate_refuses_bad_arguments(tmp_path: Path) -> None:
+    with pytest.raises(SystemExit, match="usage"):
+        main(["runs=x"])
+    with pytest.raises(SystemExit, match="no run with a checkpoint"):
+        main([f"sweep={tmp_path}"])
+    with pytest.raises(Exception, match="no checkpoint there"):
+        main([f"run={tmp_path}"])
