@@ -78,6 +78,7 @@ class Config:
     seed: int = 0
     device: str = "cpu"  # any torch device: "cpu", "cuda", "cuda:1"
     compile_env: bool = False  # torch.compile the env's step kernel
+    threads: int = 0  # torch intra-op threads (0: torch's default); 1 when jobs share the cores
     resume: str | None = None  # a run dir to continue, or "auto": skip finished runs, resume interrupted ones
 
 

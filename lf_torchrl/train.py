@@ -66,6 +66,7 @@ class Parts:
 
 
 def seed_everything(seed: int) -> None:
+    """Python, NumPy and torch generators (the env has its own, seeded from the config too)."""
     random.seed(seed)
     np.random.seed(seed)
     torch.manual_seed(seed)
@@ -73,6 +74,8 @@ def seed_everything(seed: int) -> None:
 
 def build(cfg: DictConfig) -> Parts:
     """Env, models, loss, optimizers, target updater and replay buffer for `cfg`."""
+    if cfg.threads > 0:
+        torch.set_num_threads(cfg.threads)
     seed_everything(cfg.seed)
     env = make_env(cfg)
     eval_env = LeaderFollowerEnv(
@@ -196,18 +199,29 @@ class MetricsCSV:
         tmp.replace(self.path)
 
 
+LOGGERS = ("csv", "tensorboard", "wandb", "none")
+
+
 def _torchrl_logger(cfg: DictConfig, run_dir: Path):
-    if cfg.logger.backend == "none":
+    """TorchRL's logger for `logger.backend`; a missing package is named with the extra that brings it."""
+    backend = cfg.logger.backend
+    if backend not in LOGGERS:
+        raise ValueError(f"logger.backend={backend!r} is not allowed: one of {LOGGERS}")
+    if backend == "none":
         return None
     from torchrl.record.loggers import get_logger
 
-    kwargs = {"project": cfg.logger.project} if cfg.logger.backend == "wandb" else {}
-    return get_logger(cfg.logger.backend, logger_name=str(run_dir), experiment_name="torchrl_logs", **kwargs)
+    kwargs = {"project": cfg.logger.project} if backend == "wandb" else {}
+    try:
+        return get_logger(backend, logger_name=str(run_dir), experiment_name="torchrl_logs", **kwargs)
+    except ImportError as err:
+        raise ImportError(f"logger={backend} needs its package: pip install -e '.[{backend}]' ({err})") from None
 
 
 def train(cfg: DictConfig, run_dir: Path, resume_from: dict | None = None) -> dict | None:
     """Run (or continue) training into `run_dir`; returns the summary, or None if stopped early."""
     run_dir.mkdir(parents=True, exist_ok=True)
+    logger = _torchrl_logger(cfg, run_dir)  # first: a bad logger setting fails before any work
     (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
     parts = build(cfg)
     exp, algo = cfg.experiment, cfg.algo
@@ -236,7 +250,7 @@ def train(cfg: DictConfig, run_dir: Path, resume_from: dict | None = None) -> di
         parts.env.load_game_state(resume_from["env"])
         collector._carrier = parts.env.observe()  # TorchRL's collector cannot restore its carrier (the live obs)
         _set_rng_state(resume_from["rng"])
-    metrics, logger = MetricsCSV(run_dir / "metrics.csv", rows), _torchrl_logger(cfg, run_dir)
+    metrics = MetricsCSV(run_dir / "metrics.csv", rows)
 
     eval_every = exp.eval_every_episodes // exp.num_envs * exp.num_envs if exp.eval_every_episodes else 0
     ckpt_every = max(exp.checkpoint_every_episodes, 1)

@@ -127,3 +127,20 @@ def test_two_job_joblib_multirun_and_its_rerun(tmp_path: Path) -> None:
     assert seeds == {0, 1}
     again = _lf_train(*args, "resume=auto", f"hydra.sweep.dir={sweep}", cwd=tmp_path)
     assert again.returncode == 0 and again.stderr.count("is finished; skipping") == 2
+
+
+def test_logger_backends(tmp_path: Path) -> None:
+    """csv writes TorchRL's per-metric files; an unknown backend or a missing package is named up front."""
+    run(_cfg("logger=csv", "experiment.episodes=8"), tmp_path / "csv")
+    assert (tmp_path / "csv" / "torchrl_logs" / "scalars" / "train_captures_per_episode.csv").is_file()
+    with pytest.raises(ValueError, match=r"logger\.backend='mlflowz' is not allowed"):
+        run(_cfg("logger.backend=mlflowz"), tmp_path / "bad")
+    assert not (tmp_path / "bad" / "config.yaml").exists()  # refused before any work
+    try:
+        import torch.utils.tensorboard  # noqa: F401
+    except ImportError:
+        with pytest.raises(ImportError, match=r"pip install -e '\.\[tensorboard\]'"):
+            run(_cfg("logger=tensorboard"), tmp_path / "tb")
+    else:
+        run(_cfg("logger=tensorboard", "experiment.episodes=8"), tmp_path / "tb")
+        assert list((tmp_path / "tb").rglob("events.out.tfevents.*"))
