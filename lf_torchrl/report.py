@@ -1,0 +1,325 @@
+"""`lf-report sweep=<dir>`: a sweep's runs -> the paper's figures and a results table (SPEC §6).
+
+Reads every run dir's `config.yaml`, `eval.json` (from `lf-evaluate`) and `metrics.csv`, and writes
+under the sweep dir:
+
+- `fig4_captures.png`: captures per 100,000 greedy steps per setting, mean with a 95% CI over seeds
+  (t interval), every seed a dot (paper Fig. 4);
+- `fig5_capture_share.png`: the leader's and the followers' share of captures per setting (Fig. 5);
+- `fig6_loci.png`: movement loci of one evaluation episode per setting (Fig. 6): leader purple,
+  prey green, followers black while they do not see the prey and red while they do;
+- `learning_curves.png`: greedy captures per episode during training, mean and CI over seeds, the
+  curriculum's end marked;
+- `results.md`: the table behind the figures, every run that is missing or failed, and each of the
+  paper's claims with a Welch t-test over seeds and whether it holds here.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+from scipy import stats
+
+SETTINGS = ("case1", "case2", "case3", "noncom")
+STEPS = 100_000  # captures are reported per 100,000 steps, as in the paper
+ALPHA = 0.05
+
+
+@dataclass
+class Run:
+    dir: Path
+    reward: str
+    algo: str
+    seed: int
+    curriculum_episodes: int
+    eval: dict | None = None
+    curve: list[tuple[float, float]] = field(default_factory=list)  # (episodes, greedy captures per episode)
+    problem: str | None = None  # why this run is not in the averages
+
+
+def load_runs(sweep: Path) -> list[Run]:
+    """Every run dir under `sweep` (one with a config.yaml), with what is missing said, not skipped."""
+    runs = []
+    for cfg_path in sorted(sweep.glob("*/config.yaml")):
+        cfg = yaml.safe_load(cfg_path.read_text())
+        run = Run(
+            cfg_path.parent,
+            cfg["reward"]["name"],
+            cfg["algo"]["name"],
+            int(cfg["seed"]),
+            int(cfg["curriculum"]["episodes"]),
+        )
+        eval_path, summary = run.dir / "eval.json", run.dir / "summary.json"
+        if not summary.is_file():
+            run.problem = "unfinished or failed: no summary.json"
+        elif not eval_path.is_file():
+            run.problem = "not evaluated: no eval.json (run lf-evaluate)"
+        else:
+            try:
+                run.eval = json.loads(eval_path.read_text())
+            except json.JSONDecodeError as err:
+                run.problem = f"eval.json unreadable ({err})"
+        metrics = run.dir / "metrics.csv"
+        if metrics.is_file():
+            with metrics.open() as f:
+                run.curve = [
+                    (float(r["episodes"]), float(r["eval_captures_per_episode"]))
+                    for r in csv.DictReader(f)
+                    if r.get("eval_captures_per_episode")
+                ]
+        runs.append(run)
+    return runs
+
+
+def mean_ci(values: list[float]) -> tuple[float, float]:
+    """Mean and the half-width of its 95% t interval (0 for a single value)."""
+    x = np.asarray(values, dtype=float)
+    if len(x) < 2:
+        return float(x.mean()) if len(x) else math.nan, 0.0
+    return float(x.mean()), float(stats.t.ppf(0.975, len(x) - 1) * x.std(ddof=1) / math.sqrt(len(x)))
+
+
+def per_setting(runs: list[Run]) -> dict[str, dict]:
+    """Per reward setting: each good seed's captures per 100k steps, leader and follower shares."""
+    table = {}
+    for setting in SETTINGS:
+        good = [r for r in runs if r.reward == setting and r.eval is not None]
+        per_100k = [r.eval["trained"]["captures"] * STEPS / r.eval["trained"]["steps"] for r in good]
+        leader = [r.eval["trained"]["leader_captures_per_episode"] for r in good]
+        total = [r.eval["trained"]["captures_per_episode"] for r in good]
+        random_100k = [r.eval["random"]["captures"] * STEPS / r.eval["random"]["steps"] for r in good]
+        share = float(np.sum(leader) / max(np.sum(total), 1e-9)) if good else math.nan
+        table[setting] = {
+            "seeds": [r.seed for r in good],
+            "captures_per_100k": per_100k,
+            "leader_share_per_seed": [lead / max(t, 1e-9) for lead, t in zip(leader, total, strict=True)],
+            "leader_share": share,
+            "random_per_100k": random_100k,
+        }
+    return table
+
+
+def welch(a: list[float], b: list[float], greater: bool = True) -> tuple[float, bool]:
+    """One-sided Welch t-test p-value that mean(a) > mean(b) (or <), and whether it holds at ALPHA."""
+    if len(a) < 2 or len(b) < 2:
+        return math.nan, False
+    res = stats.ttest_ind(a, b, equal_var=False, alternative="greater" if greater else "less")
+    p = float(res.pvalue)
+    return p, bool(p < ALPHA)
+
+
+def one_sample(values: list[float], threshold: float) -> tuple[float, bool]:
+    """One-sided t-test p-value that mean(values) > threshold, and whether it holds at ALPHA."""
+    if len(values) < 2:
+        return math.nan, False
+    p = float(stats.ttest_1samp(values, threshold, alternative="greater").pvalue)
+    return p, bool(p < ALPHA)
+
+
+def claims(table: dict[str, dict]) -> list[dict]:
+    """The paper's claims (V-C), each with its test over seeds."""
+    out = []
+    non = table["noncom"]["captures_per_100k"]
+    for case in ("case1", "case2", "case3"):
+        p, holds = welch(table[case]["captures_per_100k"], non)
+        out.append(
+            {"claim": f"{case} captures more than non-COM", "test": "Welch t, one-sided", "p": p, "holds": holds}
+        )
+    p, holds = one_sample(table["case1"]["leader_share_per_seed"], 0.5)
+    out.append(
+        {"claim": "case1: most captures are the leader's", "test": "t, leader share > 0.5", "p": p, "holds": holds}
+    )
+    p, holds = one_sample([1 - s for s in table["case2"]["leader_share_per_seed"]], 0.5)
+    out.append(
+        {"claim": "case2: most captures are the followers'", "test": "t, follower share > 0.5", "p": p, "holds": holds}
+    )
+    for other in ("case1", "case2"):
+        p, holds = welch(table["case3"]["captures_per_100k"], table[other]["captures_per_100k"])
+        out.append({"claim": f"case3 captures more than {other}", "test": "Welch t, one-sided", "p": p, "holds": holds})
+    return out
+
+
+# ---------------------------------------------------------------- figures
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def fig4(table: dict[str, dict], path: Path) -> None:
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for i, setting in enumerate(SETTINGS):
+        values = table[setting]["captures_per_100k"]
+        if not values:
+            continue
+        mean, ci = mean_ci(values)
+        ax.bar(i, mean, color="#9bb7d4" if setting != "noncom" else "#cccccc", yerr=ci, capsize=6)
+        ax.scatter(i + np.linspace(-0.2, 0.2, len(values)), values, color="black", s=12, zorder=3)
+    ax.set_xticks(range(len(SETTINGS)), ["Case 1", "Case 2", "Case 3", "non-COM"])
+    ax.set_ylabel("captures per 100,000 steps")
+    ax.set_title("Captures per setting: mean, 95% CI over seeds, each seed")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def fig5(table: dict[str, dict], path: Path) -> None:
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    shares = [table[s]["leader_share"] for s in SETTINGS]
+    leader = [0.0 if math.isnan(s) else s for s in shares]
+    ax.bar(range(4), leader, color="#7b2d8e", label="leader")
+    ax.bar(range(4), [1 - s if s else 0.0 for s in leader], bottom=leader, color="#d62728", label="followers")
+    ax.set_xticks(range(4), ["Case 1", "Case 2", "Case 3", "non-COM"])
+    ax.set_ylabel("share of captures")
+    ax.set_ylim(0, 1)
+    ax.legend(loc="upper right")
+    ax.set_title("Who captures: leader vs followers")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def fig6(runs: list[Run], path: Path) -> None:
+    plt = _plt()
+    fig, axes = plt.subplots(1, 4, figsize=(16, 4.4))
+    for ax, setting in zip(axes, SETTINGS, strict=True):
+        good = sorted((r for r in runs if r.reward == setting and r.eval is not None), key=lambda r: r.seed)
+        ax.set_title({"noncom": "non-COM"}.get(setting, setting.replace("case", "Case ")))
+        ax.set_xlim(-1.3, 1.3)
+        ax.set_ylim(-1.3, 1.3)
+        ax.set_aspect("equal")
+        ax.add_patch(plt.Rectangle((-0.9, -0.9), 1.8, 1.8, fill=False, ls=":", color="grey"))
+        if not good or not good[0].eval["trained"].get("trajectories"):
+            ax.text(0, 0, "no run", ha="center")
+            continue
+        path_ = good[0].eval["trained"]["trajectories"][0]
+        leader, prey = np.array(path_["leader"]), np.array(path_["prey"])
+        followers, sees = np.array(path_["followers"]), np.array(path_["sees"], dtype=bool)  # [T, n, 2], [T, n]
+        ax.plot(*leader.T, color="#7b2d8e", lw=1.5)
+        ax.plot(*prey.T, color="#2ca02c", lw=1.5)
+        starts = np.concatenate([leader[:1], prey[:1], followers[0]])
+        ax.scatter(*starts.T, s=14, facecolors="none", edgecolors="grey", zorder=3)  # where the episode began
+        for j in range(followers.shape[1]):
+            for t in range(len(followers) - 1):
+                ax.plot(*followers[t : t + 2, j].T, color="#d62728" if sees[t, j] else "black", lw=1.0)
+        ax.text(-1.25, 1.15, f"seed {good[0].seed}", fontsize=8)
+    fig.suptitle("Movement loci, one greedy episode: leader purple, prey green, follower red while it sees the prey")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def learning_curves(runs: list[Run], path: Path) -> None:
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4))
+    curriculum = 0
+    for setting, color in zip(SETTINGS, ("C0", "C1", "C2", "grey"), strict=True):
+        curves = [r.curve for r in runs if r.reward == setting and r.problem is None and r.curve]
+        if not curves:
+            continue
+        curriculum = max([curriculum] + [r.curriculum_episodes for r in runs if r.reward == setting])
+        length = min(len(c) for c in curves)
+        x = np.array([p[0] for p in curves[0][:length]])
+        y = np.array([[p[1] for p in c[:length]] for c in curves])  # [seeds, points]
+        mean = y.mean(0)
+        ci = [mean_ci(list(col))[1] for col in y.T]
+        ax.plot(x, mean, color=color, label=f"{setting} ({len(curves)} seeds)")
+        ax.fill_between(x, mean - ci, mean + ci, color=color, alpha=0.2)
+    if curriculum:
+        ax.axvline(curriculum, color="black", ls="--", lw=1)
+        ax.text(curriculum, ax.get_ylim()[1] * 0.95, " curriculum ends", fontsize=8, va="top")
+    ax.set_xlabel("training episodes")
+    ax.set_ylabel("greedy captures per episode")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+# ---------------------------------------------------------------- the table
+
+
+def results_md(sweep: Path, runs: list[Run], table: dict[str, dict], tested: list[dict]) -> str:
+    lines = [
+        f"# Results: `{sweep}`",
+        "",
+        "Greedy evaluation, 100,000 steps per run (2,000 episodes of 50, fixed seed, no curriculum).",
+        "Mean over seeds with a 95% t interval; random = random-action predators in the same games.",
+        "",
+        "| setting | seeds | captures / 100k steps | 95% CI | leader share | random / 100k |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for setting in SETTINGS:
+        row = table[setting]
+        mean, ci = mean_ci(row["captures_per_100k"])
+        rnd, _ = mean_ci(row["random_per_100k"])
+        n = len(row["seeds"])
+        lines.append(
+            f"| {setting} | {n} | {mean:.0f} | ± {ci:.0f} | {row['leader_share']:.2f} | {rnd:.0f} |"
+            if n
+            else f"| {setting} | 0 | - | - | - | - |"
+        )
+    lines += ["", "Per seed (captures / 100k steps):", ""]
+    for setting in SETTINGS:
+        row = table[setting]
+        values = ", ".join(f"s{s}: {v:.0f}" for s, v in zip(row["seeds"], row["captures_per_100k"], strict=True))
+        lines.append(f"- {setting}: {values or 'none'}")
+    problems = [r for r in runs if r.problem]
+    lines += ["", "## Missing or failed runs (not averaged)", ""]
+    lines += [f"- `{r.dir.name}`: {r.problem}" for r in problems] or ["- none"]
+    lines += ["", f"## The paper's claims (one-sided tests over seeds, alpha = {ALPHA})", ""]
+    lines += ["| claim | test | p | holds here |", "| --- | --- | --- | --- |"]
+    for c in tested:
+        p = "n/a (fewer than 2 seeds)" if math.isnan(c["p"]) else f"{c['p']:.3g}"
+        lines.append(f"| {c['claim']} | {c['test']} | {p} | {'yes' if c['holds'] else 'no'} |")
+    lines += [
+        "",
+        "Figures: `fig4_captures.png`, `fig5_capture_share.png`, `fig6_loci.png`, `learning_curves.png`.",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def report(sweep: Path) -> dict:
+    """Write the figures and results.md for `sweep`; returns the table and the tested claims."""
+    runs = load_runs(sweep)
+    if not runs:
+        raise FileNotFoundError(f"sweep={sweep}: no run dir (with a config.yaml) under it")
+    table = per_setting(runs)
+    tested = claims(table)
+    fig4(table, sweep / "fig4_captures.png")
+    fig5(table, sweep / "fig5_capture_share.png")
+    fig6(runs, sweep / "fig6_loci.png")
+    learning_curves(runs, sweep / "learning_curves.png")
+    (sweep / "results.md").write_text(results_md(sweep, runs, table, tested))
+    return {"table": table, "claims": tested, "problems": {r.dir.name: r.problem for r in runs if r.problem}}
+
+
+def main(argv: list[str] | None = None) -> None:
+    """`lf-report sweep=<dir>`."""
+    args = dict(a.split("=", 1) for a in (sys.argv[1:] if argv is None else argv) if "=" in a)
+    if set(args) != {"sweep"}:
+        raise SystemExit(f"usage: lf-report sweep=<sweep dir>; got {sys.argv[1:] if argv is None else argv}")
+    out = report(Path(args["sweep"]))
+    for c in out["claims"]:
+        print(f"{'HOLDS' if c['holds'] else 'no   '}  {c['claim']}  (p={c['p']:.3g})", file=sys.stderr)
+    for name, problem in out["problems"].items():
+        print(f"missing: {name}: {problem}", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,110 @@
+"""lf-report on a small synthetic sweep: every file, the expected numbers, and missing runs said."""
+
+import csv
+import json
+from pathlib import Path
+
+import pytest
+import yaml
+from PIL import Image
+
+from lf_torchrl.report import main, mean_ci, report
+
+# captures per 100k steps and the leader's share of them, per (setting, seed)
+SWEEP = {
+    ("case1", 0): (1000, 0.75),
+    ("case1", 1): (1200, 0.75),
+    ("case1", 2): (1100, 0.75),
+    ("case2", 0): (900, 0.1),
+    ("case2", 1): (950, 0.05),
+    ("case3", 0): (1500, 0.5),
+    ("case3", 1): (1600, 0.6),
+    ("noncom", 0): (300, 0.4),
+    ("noncom", 1): (350, 0.4),
+}
+
+
+def _run(sweep: Path, setting: str, seed: int, per_100k: int, leader: float, finished=True, evaluated=True) -> None:
+    run = sweep / f"{setting}_maddpg_seed{seed}"
+    run.mkdir(parents=True)
+    cfg = {"reward": {"name": setting}, "algo": {"name": "maddpg"}, "seed": seed, "curriculum": {"episodes": 5000}}
+    (run / "config.yaml").write_text(yaml.safe_dump(cfg))
+    with (run / "metrics.csv").open("w", newline="") as f:
+        w = csv.DictWriter(f, ["episodes", "eval_captures_per_episode"])
+        w.writeheader()
+        for i, ep in enumerate((2500, 5000, 7500, 10000)):
+            w.writerow({"episodes": ep, "eval_captures_per_episode": per_100k / 2000 * (i + 1) / 4})
+    if not finished:
+        return
+    (run / "summary.json").write_text("{}")
+    if not evaluated:
+        return
+    per_episode = per_100k / 2000
+    path = {
+        "leader": [[0.1 * t, 0.0] for t in range(5)],
+        "prey": [[0.0, 0.1 * t] for t in range(5)],
+        "followers": [[[0.5, 0.1 * t], [-0.5, 0.1 * t], [0.0, -0.5]] for t in range(5)],
+        "sees": [[t > 2, False, True] for t in range(5)],
+    }
+    trained = {
+        "captures": per_100k,
+        "steps": 100_000,
+        "captures_per_episode": per_episode,
+        "leader_captures_per_episode": leader * per_episode,
+        "trajectories": [path],
+    }
+    random = {"captures": 50, "steps": 100_000, "captures_per_episode": 0.025, "leader_captures_per_episode": 0.01}
+    (run / "eval.json").write_text(json.dumps({"trained": trained, "random": random}))
+
+
+@pytest.fixture
+def sweep(tmp_path: Path) -> Path:
+    for (setting, seed), (per_100k, leader) in SWEEP.items():
+        _run(tmp_path, setting, seed, per_100k, leader)
+    _run(tmp_path, "case2", 7, 5000, 0.0, finished=False)  # killed: must not be averaged
+    _run(tmp_path, "case3", 8, 5000, 0.0, evaluated=False)
+    return tmp_path
+
+
+def test_every_figure_and_the_table(sweep: Path) -> None:
+    out = report(sweep)
+    for name in ("fig4_captures.png", "fig5_capture_share.png", "fig6_loci.png", "learning_curves.png"):
+        with Image.open(sweep / name) as img:
+            assert img.size[0] > 300 and img.size[1] > 200, name
+    with Image.open(sweep / "fig6_loci.png") as img:
+        assert img.size[0] > 3 * img.size[1]  # four panels side by side
+    table = out["table"]
+    assert table["case1"]["captures_per_100k"] == [1000, 1200, 1100]
+    assert table["case2"]["seeds"] == [0, 1]  # seed 7 never finished
+    assert table["case3"]["seeds"] == [0, 1]  # seed 8 was never evaluated
+    assert table["case1"]["leader_share"] == pytest.approx(0.75)
+    assert table["case2"]["leader_share"] == pytest.approx((0.1 * 900 + 0.05 * 950) / (900 + 950))
+    mean, ci = mean_ci([1000, 1200, 1100])
+    assert mean == 1100 and ci == pytest.approx(4.302653 * 100 / 3**0.5, rel=1e-5)
+    md = (sweep / "results.md").read_text()
+    assert "| case1 | 3 | 1100 | ± 248 |" in md
+    assert "`case2_maddpg_seed7`: unfinished or failed" in md and "`case3_maddpg_seed8`: not evaluated" in md
+
+
+def test_claims_are_tested_not_asserted(sweep: Path) -> None:
+    claims = {c["claim"]: c for c in report(sweep)["claims"]}
+    assert claims["case1 captures more than non-COM"]["holds"]
+    assert claims["case3 captures more than case2"]["holds"]
+    assert claims["case1: most captures are the leader's"]["holds"]  # shares 0.75 on every seed
+    assert claims["case2: most captures are the followers'"]["holds"]
+    assert 0 < claims["case3 captures more than case1"]["p"] < 0.05
+
+
+def test_a_single_seed_gives_no_test(tmp_path: Path) -> None:
+    _run(tmp_path, "case1", 0, 1000, 0.5)
+    _run(tmp_path, "noncom", 0, 300, 0.5)
+    claims = {c["claim"]: c for c in report(tmp_path)["claims"]}
+    assert not claims["case1 captures more than non-COM"]["holds"]
+    assert "n/a (fewer than 2 seeds)" in (tmp_path / "results.md").read_text()
+
+
+def test_empty_sweep_and_bad_arguments(tmp_path: Path) -> None:
+    with pytest.raises(FileNotFoundError, match="no run dir"):
+        report(tmp_path)
+    with pytest.raises(SystemExit, match="usage: lf-report"):
+        main(["run=x"])
