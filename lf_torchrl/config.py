@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from hydra.core.config_store import ConfigStore
-from omegaconf import MISSING, DictConfig
+from omegaconf import MISSING, DictConfig, OmegaConf
 
 from lf_torchrl.env.config import CurriculumConfig, EnvConfig, RewardConfig
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
@@ -92,6 +92,11 @@ def register_configs() -> None:
     cs.store(group="algo", name="algo_schema", node=AlgoConfig)
     cs.store(group="experiment", name="experiment_schema", node=ExperimentConfig)
     cs.store(group="logger", name="logger_schema", node=LoggerConfig)
+
+
+def saved_config(config: dict) -> DictConfig:
+    """A config stored in a checkpoint, typed by today's schema (keys added since get their defaults)."""
+    return OmegaConf.merge(OmegaConf.structured(Config), config)
 
 
 def make_env(cfg: DictConfig, num_envs: int | None = None, **overrides: Any) -> LeaderFollowerEnv:

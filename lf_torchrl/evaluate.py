@@ -103,13 +103,12 @@ def _stack_paths(paths: list[dict]) -> list[dict]:
 
 def evaluate_run(run_dir: Path, episodes: int = 2000, seed: int = EVAL_SEED, record: int = 4) -> dict:
     """eval.json of one run: the final checkpoint's greedy policy, random predators, the untrained actors."""
-    from omegaconf import OmegaConf
-
     from lf_torchrl import checkpoint
+    from lf_torchrl.config import saved_config
     from lf_torchrl.train import build
 
     payload = checkpoint.load(run_dir / checkpoint.CHECKPOINT)
-    cfg = OmegaConf.create(payload["config"])
+    cfg = saved_config(payload["config"])
     cfg.experiment.eval_games = 1  # build() makes a small in-training eval env we do not use
     untrained = build(cfg)  # seeded as the run was: its initial actors
     trained = build(cfg)

@@ -35,7 +35,7 @@ from tqdm import tqdm
 from lf_torchrl import checkpoint
 from lf_torchrl.agents.maddpg import MADDPGLoss, clip_grad_norm_per_agent
 from lf_torchrl.agents.models import Actors, Critics, JointLayout, Policy
-from lf_torchrl.config import CONF_DIR, make_env, register_configs
+from lf_torchrl.config import CONF_DIR, make_env, register_configs, saved_config
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 from lf_torchrl.evaluate import capture_stats
 
@@ -341,7 +341,7 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | None:
     if cfg.resume not in (None, "auto"):
         run_dir = Path(cfg.resume)
         payload = checkpoint.load(run_dir / checkpoint.CHECKPOINT)
-        saved = OmegaConf.create(payload["config"])
+        saved = saved_config(payload["config"])
         saved.resume = None
         saved.experiment.stop_after_batches = cfg.experiment.stop_after_batches
         if (run_dir / "summary.json").is_file():
