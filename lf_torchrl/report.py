@@ -40,6 +40,7 @@ class Run:
     seed: int
     curriculum_episodes: int
     eval: dict | None = None
+    analysis: dict | None = None  # lf-analyze's analysis.json, when there is one
     curve: list[tuple[float, float]] = field(default_factory=list)  # (episodes, greedy captures per episode)
     problem: str | None = None  # why this run is not in the averages
 
@@ -66,6 +67,8 @@ def load_runs(sweep: Path) -> list[Run]:
                 run.eval = json.loads(eval_path.read_text())
             except json.JSONDecodeError as err:
                 run.problem = f"eval.json unreadable ({err})"
+        if run.problem is None and (run.dir / "analysis.json").is_file():
+            run.analysis = json.loads((run.dir / "analysis.json").read_text())
         metrics = run.dir / "metrics.csv"
         if metrics.is_file():
             with metrics.open() as f:
@@ -250,10 +253,121 @@ def learning_curves(runs: list[Run], path: Path) -> None:
     plt.close(fig)
 
 
+def fig_interventions(runs: list[Run], path: Path) -> dict[str, dict[str, tuple[float, float]]]:
+    """Capture change per intervention and setting (mean, 95% CI over seeds); draws and returns it."""
+    plt = _plt()
+    keys = None
+    table: dict[str, dict[str, tuple[float, float]]] = {}
+    for setting in SETTINGS:
+        found = [r.analysis["intervention_change"] for r in runs if r.reward == setting and r.analysis]
+        if not found:
+            continue
+        keys = [k for k in found[0] if k != "kept/push_kept"]
+        table[setting] = {k: mean_ci([f[k] for f in found]) for k in keys}
+    if not table:
+        return table
+    fig, ax = plt.subplots(figsize=(10, 4))
+    width = 0.8 / len(keys)
+    for i, key in enumerate(keys):
+        xs = [j + i * width for j, s in enumerate(SETTINGS) if s in table]
+        means = [table[s][key][0] for s in SETTINGS if s in table]
+        cis = [table[s][key][1] for s in SETTINGS if s in table]
+        ax.bar(xs, means, width, yerr=cis, capsize=2, label=key.replace("/push_", ", push "))
+    ax.axhline(0, color="black", lw=0.8)
+    ax.set_xticks([j + 0.4 - width / 2 for j in range(len(SETTINGS))], ["Case 1", "Case 2", "Case 3", "non-COM"])
+    ax.set_ylabel("change in captures per episode")
+    ax.set_title("Command interventions vs the unmodified policy (95% CI over seeds)")
+    ax.legend(fontsize=7, ncol=4)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return table
+
+
+def fig_command_meaning(runs: list[Run], path: Path) -> None:
+    """Per COM setting: how often each command is sent, and the followers' mean force on hearing it."""
+    plt = _plt()
+    from lf_torchrl.env.leader_follower import COMMANDS
+
+    fig, axes = plt.subplots(2, 3, figsize=(13, 7))
+    for col, setting in enumerate(SETTINGS[:3]):
+        found = [r.analysis["meaning"] for r in runs if r.reward == setting and r.analysis and r.analysis["meaning"]]
+        top, bottom = axes[0, col], axes[1, col]
+        top.set_title(setting.replace("case", "Case "))
+        if not found:
+            top.text(0.5, 0.5, "no analysis", ha="center")
+            continue
+        freq = np.mean([f["command_frequency"] for f in found], 0)
+        top.bar(range(len(COMMANDS)), freq, color="#7b2d8e")
+        top.set_xticks(range(len(COMMANDS)), COMMANDS, rotation=45, fontsize=7)
+        top.set_ylabel("share of steps sent")
+        for c, name in enumerate(COMMANDS):
+            forces = [
+                np.mean(f["follower_mean_force_given_heard_command"][str(c)], 0)
+                for f in found
+                if str(c) in f["follower_mean_force_given_heard_command"]
+            ]
+            if forces:
+                fx, fy = np.mean(forces, 0)
+                bottom.arrow(0, 0, fx, fy, head_width=0.04, length_includes_head=True, color=f"C{c}")
+                bottom.text(fx * 1.15, fy * 1.15, name, fontsize=7, color=f"C{c}")
+        bottom.set_xlim(-1.1, 1.1)
+        bottom.set_ylim(-1.1, 1.1)
+        bottom.set_aspect("equal")
+        bottom.set_title("followers' mean force on hearing each command", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def analysis_md(runs: list[Run], interventions: dict) -> list[str]:
+    """The results.md section of lf-analyze's numbers (empty when no run was analysed)."""
+    done = [r for r in runs if r.analysis]
+    if not done:
+        return []
+    lines = ["## What the channel carries (lf-analyze)", ""]
+    if interventions:
+        keys = list(next(iter(interventions.values())))
+        lines += ["Capture change per episode against the unmodified greedy policy (mean ± 95% CI over seeds):", ""]
+        lines += ["| setting | " + " | ".join(k.replace("/push_", ", push ") for k in keys) + " |"]
+        lines += ["| --- |" + " --- |" * len(keys)]
+        for setting, row in interventions.items():
+            lines.append(
+                f"| {setting} | " + " | ".join(f"{m:+.2f} ± {c:.2f}" for m, c in (row[k] for k in keys)) + " |"
+            )
+    lines += ["", "Mutual information (bits, plug-in) and its shuffled-command baseline; confinement; roles:", ""]
+    lines += [
+        "| setting | speaker | (shuffled) | listener | (shuffled) | prey area trained / random | "
+        "leader dist. to prey | leader capture share |",
+        "| --- |" + " --- |" * 7,
+    ]
+    for setting in SETTINGS:
+        found = [r.analysis for r in done if r.reward == setting]
+        if not found:
+            continue
+        info = [a["information"] for a in found if a["information"]]
+        speaker = f"{np.mean([i['speaker_bits'] for i in info]):.3f}" if info else "-"
+        speaker0 = f"{np.mean([i['speaker_bits_shuffled'] for i in info]):.3f}" if info else "-"
+        listener = f"{np.mean([np.mean(i['listener_bits_per_follower']) for i in info]):.3f}" if info else "-"
+        listener0 = f"{np.mean([np.mean(i['listener_bits_shuffled']) for i in info]):.3f}" if info else "-"
+        area = np.mean([a["confinement"]["trained"]["occupied_area"] for a in found])
+        area_r = np.mean([a["confinement"]["random"]["occupied_area"] for a in found])
+        dist = np.mean([a["roles"]["mean_distance_to_prey"][0] for a in found])
+        share = np.mean([a["roles"]["capture_share"][0] for a in found])
+        lines.append(
+            f"| {setting} | {speaker} | {speaker0} | {listener} | {listener0} | {area:.2f} / {area_r:.2f} | "
+            f"{dist:.2f} | {share:.2f} |"
+        )
+    lines += ["", "Figures: `fig_interventions.png`, `fig_command_meaning.png`.", ""]
+    return lines
+
+
 # ---------------------------------------------------------------- the table
 
 
-def results_md(sweep: Path, runs: list[Run], table: dict[str, dict], tested: list[dict]) -> str:
+def results_md(
+    sweep: Path, runs: list[Run], table: dict[str, dict], tested: list[dict], interventions: dict | None = None
+) -> str:
     lines = [
         f"# Results: `{sweep}`",
         "",
@@ -291,6 +405,7 @@ def results_md(sweep: Path, runs: list[Run], table: dict[str, dict], tested: lis
         "Figures: `fig4_captures.png`, `fig5_capture_share.png`, `fig6_loci.png`, `learning_curves.png`.",
         "",
     ]
+    lines += analysis_md(runs, interventions or {})
     return "\n".join(lines)
 
 
@@ -305,7 +420,11 @@ def report(sweep: Path) -> dict:
     fig5(table, sweep / "fig5_capture_share.png")
     fig6(runs, sweep / "fig6_loci.png")
     learning_curves(runs, sweep / "learning_curves.png")
-    (sweep / "results.md").write_text(results_md(sweep, runs, table, tested))
+    interventions = {}
+    if any(r.analysis for r in runs):
+        interventions = fig_interventions(runs, sweep / "fig_interventions.png")
+        fig_command_meaning(runs, sweep / "fig_command_meaning.png")
+    (sweep / "results.md").write_text(results_md(sweep, runs, table, tested, interventions))
     return {"table": table, "claims": tested, "problems": {r.dir.name: r.problem for r in runs if r.problem}}
 
 

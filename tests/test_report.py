@@ -108,3 +108,57 @@ def test_empty_sweep_and_bad_arguments(tmp_path: Path) -> None:
         report(tmp_path)
     with pytest.raises(SystemExit, match="usage: lf-report"):
         main(["run=x"])
+
+
+def _analysis(run: Path, free_change: float, commands: bool) -> None:
+    keys = [f"{m}/push_{p}" for p in ("kept", "removed") for m in ("kept", "free", "random", "shuffled")]
+    change = {k: (free_change if k.startswith("free") else 0.0) for k in keys}
+    info = (
+        {
+            "speaker_bits": 0.3,
+            "speaker_bits_shuffled": 0.001,
+            "listener_bits_per_follower": [0.05] * 3,
+            "listener_bits_shuffled": [0.0004] * 3,
+        }
+        if commands
+        else {}
+    )
+    meaning = (
+        {
+            "command_frequency": [0.5, 0.5, 0, 0, 0, 0, 0],
+            "follower_mean_force_given_heard_command": {"0": [[0.1, 0.0]] * 3, "1": [[-0.5, 0.0]] * 3},
+        }
+        if commands
+        else {}
+    )
+    conf = {"occupied_area": 0.2, "hull_area": 0.3, "distance_to_escape_point": 0.5}
+    roles = {
+        "mean_distance_to_prey": [1.0, 0.3, 0.3, 0.3],
+        "capture_share": [0.1, 0.3, 0.3, 0.3],
+        "follower_sees_prey": [0.8] * 3,
+    }
+    (run / "analysis.json").write_text(
+        json.dumps(
+            {
+                "intervention_change": change,
+                "information": info,
+                "meaning": meaning,
+                "confinement": {"trained": conf, "random": conf},
+                "roles": roles,
+            }
+        )
+    )
+
+
+def test_analysis_section_and_figures(sweep: Path) -> None:
+    for seed, change in ((0, -12.0), (1, -14.0)):
+        _analysis(sweep / f"case1_maddpg_seed{seed}", change, True)
+        _analysis(sweep / f"noncom_maddpg_seed{seed}", 0.0, False)
+    report(sweep)
+    for name in ("fig_interventions.png", "fig_command_meaning.png"):
+        assert (sweep / name).is_file()
+    md = (sweep / "results.md").read_text()
+    assert "## What the channel carries" in md
+    mean, ci = mean_ci([-12.0, -14.0])
+    assert f"| case1 | {mean:+.2f} ± {ci:.2f} |" in md and "| noncom | +0.00 ± 0.00 |" in md
+    assert "| case1 | 0.300 | 0.001 | 0.050 | 0.000 |" in md
