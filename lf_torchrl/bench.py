@@ -121,12 +121,12 @@ def train_benchmark(args: argparse.Namespace) -> dict:
     from hydra import compose, initialize_config_dir
     from torchrl.collectors import Collector
 
-    from lf_torchrl.config import CONF_DIR
+    from lf_torchrl.config import CONF_DIR, resolve_defaults
     from lf_torchrl.train import build, update
 
     torch.set_num_threads(args.threads)
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=[f"device={args.device}", *args.overrides])
+        cfg = resolve_defaults(compose(config_name="config", overrides=[f"device={args.device}", *args.overrides]))
     parts = build(cfg)
     exp, algo = cfg.experiment, cfg.algo
     frames_per_batch = exp.num_envs * exp.steps_per_batch
@@ -157,7 +157,7 @@ def train_benchmark(args: argparse.Namespace) -> dict:
             times["sample"] += time.perf_counter() - now
             now = time.perf_counter()
             for sample in samples.unbind(0):
-                update(parts, sample, algo.grad_clip)
+                update(parts, sample, algo.grad_clip, algo.grad_clip_per_tensor)
             sync()
             times["update"] += time.perf_counter() - now
             done = (i - warm + 1) * updates_per_batch

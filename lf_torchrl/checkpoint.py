@@ -45,7 +45,13 @@ def check_compatible(
     `ignore` lists "section.key" entries that may differ (settings of this process, not of the run).
     """
     for section in sections:
-        old, new = saved.get(section, {}), current.get(section, {})
+        old, new = saved.get(section), current.get(section)
+        if not isinstance(old, dict) or not isinstance(new, dict):  # a top-level value such as the seed
+            if old != new:
+                raise CheckpointError(
+                    f"{path}: checkpoint is from another {section} ({section}: checkpoint {old!r} vs run {new!r})"
+                )
+            continue
         keys = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k) and f"{section}.{k}" not in ignore)
         if keys:
             detail = ", ".join(f"{section}.{k}: checkpoint {old.get(k)!r} vs run {new.get(k)!r}" for k in keys)

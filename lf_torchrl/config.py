@@ -33,10 +33,11 @@ class AlgoConfig:
     batch_size: int = 1024
     tau: float = 0.01  # soft update of target actors and critics
     buffer_size: int = 1_000_000
-    grad_clip: float = 0.5  # per agent, over its actor's (critic's) parameters
+    grad_clip: float = 0.5
+    grad_clip_per_tensor: bool = False  # False: one norm per agent; True: each weight tensor (openai/maddpg)
     actor_reg: float = 1e-3  # times mean(pre-activation^2)
     frames_per_update: int = 100  # one update of every agent per this many transitions
-    learning_starts: int = 51_200  # transitions before the first update (batch_size * 50)
+    learning_starts: int | None = None  # transitions before the first update; None: batch_size * 50
     noise_std: float = 0.1  # Gaussian exploration noise on the tanh force
     gumbel_tau: float = 1.0  # temperature of the command head's Gumbel-softmax
     share_follower_params: bool = False
@@ -92,6 +93,13 @@ def register_configs() -> None:
     cs.store(group="algo", name="algo_schema", node=AlgoConfig)
     cs.store(group="experiment", name="experiment_schema", node=ExperimentConfig)
     cs.store(group="logger", name="logger_schema", node=LoggerConfig)
+
+
+def resolve_defaults(cfg: DictConfig) -> DictConfig:
+    """Fill the keys whose default depends on others (in place): algo.learning_starts = batch_size * 50."""
+    if cfg.algo.learning_starts is None:
+        cfg.algo.learning_starts = 50 * cfg.algo.batch_size
+    return cfg
 
 
 def saved_config(config: dict) -> DictConfig:

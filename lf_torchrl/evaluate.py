@@ -52,7 +52,7 @@ def capture_stats(
     td = env.reset()
     B, n, T = env.batch_size[0], env.n_followers, env.cfg.max_steps
     per_episode = torch.zeros(episodes, B, 1 + n, device=env.device)  # captures by leader, followers
-    seen = torch.zeros((), device=env.device)
+    seen = torch.zeros(n, device=env.device)
     paths = []
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         for e in range(episodes):
@@ -62,7 +62,7 @@ def capture_stats(
                 td = env.step(policy(td))["next"]
                 per_episode[e, :, :1] += td["leader", "captured"][..., 0]
                 per_episode[e, :, 1:] += td["followers", "captured"][..., 0]
-                seen += td["followers", "sees_prey"].float().mean()
+                seen += td["followers", "sees_prey"][..., 0].float().mean(0)
             td = env.reset()
     counts = per_episode.flatten(0, 1).cpu()  # [episodes * B, 1 + n]
     total = counts.sum(-1)
@@ -79,7 +79,8 @@ def capture_stats(
         "follower_captures_per_episode": counts[:, 1:].sum(-1).mean().item(),
         "each_follower_captures_per_episode": counts[:, 1:].mean(0).tolist(),
         "leader_share": (counts[:, 0].sum() / total.sum().clamp_min(1)).item(),
-        "follower_sees_prey": seen.item() / (episodes * T),
+        "follower_sees_prey": seen.mean().item() / (episodes * T),
+        "each_follower_sees_prey": (seen / (episodes * T)).tolist(),
     }
     if record:
         out["trajectories"] = _stack_paths(paths)
@@ -142,11 +143,16 @@ def main(argv: list[str] | None = None) -> None:
         raise SystemExit(
             f"usage: lf-evaluate run=<run dir> | sweep=<sweep dir> [episodes=N] [seed=S]; got {unknown or args}"
         )
-    runs = (
-        [Path(args["run"])] if "run" in args else sorted(p.parent for p in Path(args["sweep"]).glob("*/checkpoint.pt"))
-    )
+    if "run" in args:
+        runs = [Path(args["run"])]
+    else:  # finished runs only: an unfinished one would be judged from a partial checkpoint
+        sweep = Path(args["sweep"])
+        runs = sorted(p.parent for p in sweep.glob("*/summary.json") if (p.parent / "checkpoint.pt").is_file())
+        for p in sorted(sweep.glob("*/checkpoint.pt")):
+            if not (p.parent / "summary.json").is_file():
+                print(f"[lf-evaluate] {p.parent}: unfinished (no summary.json); not evaluated", file=sys.stderr)
     if not runs:
-        raise SystemExit(f"sweep={args['sweep']}: no run with a checkpoint.pt under it")
+        raise SystemExit(f"sweep={args['sweep']}: no finished run (summary.json and checkpoint.pt) under it")
     for run_dir in runs:
         res = evaluate_run(run_dir, int(args.get("episodes", 2000)), int(args.get("seed", EVAL_SEED)))
         t, r = res["trained"], res["random"]

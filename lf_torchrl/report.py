@@ -1,4 +1,4 @@
-"""`lf-report sweep=<dir>`: a sweep's runs -> the paper's figures and a results table (SPEC §6).
+"""`lf-report sweep=<dir> [algo=maddpg]`: a sweep's runs -> the paper's figures and a results table (SPEC §6).
 
 Reads every run dir's `config.yaml`, `eval.json` (from `lf-evaluate`) and `metrics.csv`, and writes
 under the sweep dir:
@@ -45,7 +45,7 @@ class Run:
     problem: str | None = None  # why this run is not in the averages
 
 
-def load_runs(sweep: Path) -> list[Run]:
+def load_runs(sweep: Path, algo: str = "maddpg") -> list[Run]:
     """Every run dir under `sweep` (one with a config.yaml), with what is missing said, not skipped."""
     runs = []
     for cfg_path in sorted(sweep.glob("*/config.yaml")):
@@ -58,15 +58,25 @@ def load_runs(sweep: Path) -> list[Run]:
             int(cfg["curriculum"]["episodes"]),
         )
         eval_path, summary = run.dir / "eval.json", run.dir / "summary.json"
-        if not summary.is_file():
+        if run.algo != algo:
+            run.problem = f"algo {run.algo}: this report is of algo={algo}"
+        elif not summary.is_file():
             run.problem = "unfinished or failed: no summary.json"
         elif not eval_path.is_file():
             run.problem = "not evaluated: no eval.json (run lf-evaluate)"
         else:
             try:
                 run.eval = json.loads(eval_path.read_text())
+                finished = json.loads(summary.read_text()).get("episodes")
             except json.JSONDecodeError as err:
-                run.problem = f"eval.json unreadable ({err})"
+                run.problem = f"eval.json or summary.json unreadable ({err})"
+            else:
+                if run.eval.get("trained_episodes") != finished:
+                    run.problem = (
+                        f"stale eval.json: of a checkpoint at {run.eval.get('trained_episodes')} episodes, "
+                        f"the run finished at {finished} (rerun lf-evaluate)"
+                    )
+                    run.eval = None
         if run.problem is None and (run.dir / "analysis.json").is_file():
             run.analysis = json.loads((run.dir / "analysis.json").read_text())
         metrics = run.dir / "metrics.csv"
@@ -98,12 +108,15 @@ def per_setting(runs: list[Run]) -> dict[str, dict]:
         leader = [r.eval["trained"]["leader_captures_per_episode"] for r in good]
         total = [r.eval["trained"]["captures_per_episode"] for r in good]
         random_100k = [r.eval["random"]["captures"] * STEPS / r.eval["random"]["steps"] for r in good]
-        share = float(np.sum(leader) / max(np.sum(total), 1e-9)) if good else math.nan
+        # Shares exist only for seeds that caught something; a seed with no capture has no share.
+        shares = [(lead / t, r.seed) for lead, t, r in zip(leader, total, good, strict=True) if t > 0]
         table[setting] = {
             "seeds": [r.seed for r in good],
             "captures_per_100k": per_100k,
-            "leader_share_per_seed": [lead / max(t, 1e-9) for lead, t in zip(leader, total, strict=True)],
-            "leader_share": share,
+            "leader_share_per_seed": [sh for sh, _ in shares],
+            "follower_share_per_seed": [1.0 - sh for sh, _ in shares],
+            "seeds_without_captures": [r.seed for r, t in zip(good, total, strict=True) if t <= 0],
+            "leader_share": float(np.sum(leader) / np.sum(total)) if np.sum(total) > 0 else math.nan,
             "random_per_100k": random_100k,
         }
     return table
@@ -139,7 +152,7 @@ def claims(table: dict[str, dict]) -> list[dict]:
     out.append(
         {"claim": "case1: most captures are the leader's", "test": "t, leader share > 0.5", "p": p, "holds": holds}
     )
-    p, holds = one_sample([1 - s for s in table["case2"]["leader_share_per_seed"]], 0.5)
+    p, holds = one_sample(table["case2"]["follower_share_per_seed"], 0.5)
     out.append(
         {"claim": "case2: most captures are the followers'", "test": "t, follower share > 0.5", "p": p, "holds": holds}
     )
@@ -182,10 +195,11 @@ def fig4(table: dict[str, dict], path: Path) -> None:
 def fig5(table: dict[str, dict], path: Path) -> None:
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6, 4))
-    shares = [table[s]["leader_share"] for s in SETTINGS]
+    shares = [table[s]["leader_share"] for s in SETTINGS]  # NaN: no run, or no capture at all
     leader = [0.0 if math.isnan(s) else s for s in shares]
+    followers = [0.0 if math.isnan(s) else 1.0 - s for s in shares]
     ax.bar(range(4), leader, color="#7b2d8e", label="leader")
-    ax.bar(range(4), [1 - s if s else 0.0 for s in leader], bottom=leader, color="#d62728", label="followers")
+    ax.bar(range(4), followers, bottom=leader, color="#d62728", label="followers")
     ax.set_xticks(range(4), ["Case 1", "Case 2", "Case 3", "non-COM"])
     ax.set_ylabel("share of captures")
     ax.set_ylim(0, 1)
@@ -391,7 +405,8 @@ def results_md(
     for setting in SETTINGS:
         row = table[setting]
         values = ", ".join(f"s{s}: {v:.0f}" for s, v in zip(row["seeds"], row["captures_per_100k"], strict=True))
-        lines.append(f"- {setting}: {values or 'none'}")
+        none = row["seeds_without_captures"]
+        lines.append(f"- {setting}: {values or 'none'}" + (f" (no capture, so no share: seeds {none})" if none else ""))
     problems = [r for r in runs if r.problem]
     lines += ["", "## Missing or failed runs (not averaged)", ""]
     lines += [f"- `{r.dir.name}`: {r.problem}" for r in problems] or ["- none"]
@@ -409,9 +424,9 @@ def results_md(
     return "\n".join(lines)
 
 
-def report(sweep: Path) -> dict:
+def report(sweep: Path, algo: str = "maddpg") -> dict:
     """Write the figures and results.md for `sweep`; returns the table and the tested claims."""
-    runs = load_runs(sweep)
+    runs = load_runs(sweep, algo)
     if not runs:
         raise FileNotFoundError(f"sweep={sweep}: no run dir (with a config.yaml) under it")
     table = per_setting(runs)
@@ -429,11 +444,13 @@ def report(sweep: Path) -> dict:
 
 
 def main(argv: list[str] | None = None) -> None:
-    """`lf-report sweep=<dir>`."""
+    """`lf-report sweep=<dir> [algo=maddpg]`."""
     args = dict(a.split("=", 1) for a in (sys.argv[1:] if argv is None else argv) if "=" in a)
-    if set(args) != {"sweep"}:
-        raise SystemExit(f"usage: lf-report sweep=<sweep dir>; got {sys.argv[1:] if argv is None else argv}")
-    out = report(Path(args["sweep"]))
+    if "sweep" not in args or set(args) - {"sweep", "algo"}:
+        raise SystemExit(
+            f"usage: lf-report sweep=<sweep dir> [algo=maddpg]; got {sys.argv[1:] if argv is None else argv}"
+        )
+    out = report(Path(args["sweep"]), args.get("algo", "maddpg"))
     for c in out["claims"]:
         print(f"{'HOLDS' if c['holds'] else 'no   '}  {c['claim']}  (p={c['p']:.3g})", file=sys.stderr)
     for name, problem in out["problems"].items():

@@ -12,6 +12,7 @@ buffer, then run every update that is due (one per `algo.frames_per_update` tran
 
 from __future__ import annotations
 
+import copy
 import csv
 import json
 import random
@@ -35,12 +36,12 @@ from tqdm import tqdm
 from lf_torchrl import checkpoint
 from lf_torchrl.agents.maddpg import MADDPGLoss, clip_grad_norm_per_agent
 from lf_torchrl.agents.models import Actors, Critics, JointLayout, Policy
-from lf_torchrl.config import CONF_DIR, make_env, register_configs, saved_config
+from lf_torchrl.config import CONF_DIR, make_env, register_configs, resolve_defaults, saved_config
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 from lf_torchrl.evaluate import capture_stats
 
 EVAL_SEED = 1_000_003  # the in-training evaluation replays the same games every time
-SHAPING_SECTIONS = ("env", "reward", "curriculum", "algo", "experiment")  # a resumed run must match these
+SHAPING_SECTIONS = ("env", "reward", "curriculum", "algo", "experiment", "seed")  # a resumed run must match these
 PER_PROCESS = ("experiment.stop_after_batches",)  # ... except these, which belong to one process
 EVAL_COLUMNS = (
     "captures_per_episode",
@@ -104,15 +105,15 @@ def build(cfg: DictConfig) -> Parts:
     return Parts(env, eval_env, policy, loss, actor_opt, critic_opt, SoftUpdate(loss, tau=algo.tau), buffer, stored)
 
 
-def update(parts: Parts, sample: TensorDictBase, grad_clip: float) -> TensorDictBase:
+def update(parts: Parts, sample: TensorDictBase, grad_clip: float, per_tensor: bool = False) -> TensorDictBase:
     """One MADDPG update of every agent's critic and actor, then the soft target update."""
     losses = parts.loss(sample)
     parts.actor_opt.zero_grad(set_to_none=True)
     parts.critic_opt.zero_grad(set_to_none=True)
     # The actor loss sees detached critic params, so one backward gives each optimizer its own gradients.
     (losses["loss_critic"] + losses["loss_actor"]).backward()
-    clip_grad_norm_per_agent(parts.loss.critic_parameters(), grad_clip)
-    clip_grad_norm_per_agent(parts.loss.actor_parameters(), grad_clip)
+    clip_grad_norm_per_agent(parts.loss.critic_parameters(), grad_clip, per_tensor)
+    clip_grad_norm_per_agent(parts.loss.actor_parameters(), grad_clip, per_tensor)
     parts.critic_opt.step()
     parts.actor_opt.step()
     parts.target_updater.step()
@@ -122,7 +123,8 @@ def update(parts: Parts, sample: TensorDictBase, grad_clip: float) -> TensorDict
 @dataclass
 class Progress:
     frames: int = 0
-    updates: int = 0
+    updates: int = 0  # updates run
+    skipped_updates: int = 0  # updates due while a resumed run refilled an unsaved buffer
     batches: int = 0
     wall_s: float = 0.0
 
@@ -169,8 +171,28 @@ def restore(path: Path, payload: dict, cfg: DictConfig, parts: Parts) -> tuple[P
     except (RuntimeError, KeyError, ValueError) as err:
         raise checkpoint.CheckpointError(f"{path}: weights do not fit this run's models ({err})") from None
     if "buffer" in payload:
-        parts.buffer.load_state_dict(payload["buffer"])
+        parts.buffer.load_state_dict(_to_device(payload["buffer"], parts.env.device))
+    else:
+        print(
+            f"[lf-train] {path} has no replay buffer (experiment.save_buffer=false): refilling "
+            f"{cfg.algo.learning_starts} transitions before updates resume; the run will not be bit-identical",
+            file=sys.stderr,
+        )
     return Progress(**payload["progress"]), list(payload["metrics"])
+
+
+def _to_device(state: Any, device: torch.device) -> Any:
+    """A nested state dict with every tensor moved to `device` (checkpoints load on the CPU)."""
+    if isinstance(state, torch.Tensor | TensorDictBase):
+        return state.to(device)
+    if isinstance(state, dict):  # a shallow copy keeps the type and what TensorDict notes on it (batch size)
+        out = copy.copy(state)
+        for k, v in state.items():
+            out[k] = _to_device(v, device)
+        return out
+    if isinstance(state, list | tuple):
+        return type(state)(_to_device(v, device) for v in state)
+    return state
 
 
 class MetricsCSV:
@@ -220,15 +242,16 @@ def _torchrl_logger(cfg: DictConfig, run_dir: Path):
 
 def train(cfg: DictConfig, run_dir: Path, resume_from: dict | None = None) -> dict | None:
     """Run (or continue) training into `run_dir`; returns the summary, or None if stopped early."""
+    resolve_defaults(cfg)
     run_dir.mkdir(parents=True, exist_ok=True)
     logger = _torchrl_logger(cfg, run_dir)  # first: a bad logger setting fails before any work
-    (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
     parts = build(cfg)
     exp, algo = cfg.experiment, cfg.algo
     ckpt_path = run_dir / checkpoint.CHECKPOINT
     progress, rows = Progress(), []
     if resume_from is not None:
         progress, rows = restore(ckpt_path, resume_from, cfg, parts)
+    (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))  # only once the run is accepted
     max_steps = parts.env.cfg.max_steps
     total_frames = exp.episodes * max_steps
     frames_per_batch = exp.num_envs * exp.steps_per_batch
@@ -252,8 +275,7 @@ def train(cfg: DictConfig, run_dir: Path, resume_from: dict | None = None) -> di
         _set_rng_state(resume_from["rng"])
     metrics = MetricsCSV(run_dir / "metrics.csv", rows)
 
-    eval_every = exp.eval_every_episodes // exp.num_envs * exp.num_envs if exp.eval_every_episodes else 0
-    ckpt_every = max(exp.checkpoint_every_episodes, 1)
+    eval_every, ckpt_every = exp.eval_every_episodes, max(exp.checkpoint_every_episodes, 1)
     bar = tqdm(total=exp.episodes, initial=progress.frames // max_steps, unit="ep", file=sys.stderr, dynamic_ncols=True)
     start = time.perf_counter() - progress.wall_s
     timers = {"collect": 0.0, "update": 0.0}
@@ -267,13 +289,17 @@ def train(cfg: DictConfig, run_dir: Path, resume_from: dict | None = None) -> di
         episodes = progress.frames // max_steps
 
         tick = time.perf_counter()
-        due = max(0, (progress.frames - algo.learning_starts) // algo.frames_per_update) - progress.updates
+        target = max(0, (progress.frames - algo.learning_starts) // algo.frames_per_update)
+        due = target - progress.updates - progress.skipped_updates
+        if due > 0 and len(parts.buffer) < algo.learning_starts:  # resumed without a buffer: refill first
+            progress.skipped_updates += due
+            due = 0
         losses = None
         if due > 0:
             # Every update due now draws from the same buffer, so one sampling call serves them all.
             samples = parts.buffer.sample(due * algo.batch_size).reshape(due, algo.batch_size)
             for sample in samples.unbind(0):
-                losses = update(parts, sample, algo.grad_clip)
+                losses = update(parts, sample, algo.grad_clip, algo.grad_clip_per_tensor)
             progress.updates += due
         timers["update"] += time.perf_counter() - tick
 
@@ -340,13 +366,13 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | None:
     a path continues that run dir with the config stored in it."""
     if cfg.resume not in (None, "auto"):
         run_dir = Path(cfg.resume)
+        if (run_dir / "summary.json").is_file():
+            print(f"[lf-train] {run_dir} is finished (summary.json); nothing to resume", file=sys.stderr)
+            return json.loads((run_dir / "summary.json").read_text())
         payload = checkpoint.load(run_dir / checkpoint.CHECKPOINT)
         saved = saved_config(payload["config"])
         saved.resume = None
         saved.experiment.stop_after_batches = cfg.experiment.stop_after_batches
-        if (run_dir / "summary.json").is_file():
-            print(f"[lf-train] {run_dir} is finished (summary.json); nothing to resume", file=sys.stderr)
-            return json.loads((run_dir / "summary.json").read_text())
         return train(saved, run_dir, resume_from=payload)
     if (run_dir / "summary.json").is_file() and cfg.resume == "auto":
         print(f"[lf-train] {run_dir} is finished; skipping", file=sys.stderr)

@@ -71,7 +71,7 @@ def test_lf_evaluate_writes_eval_json_with_baselines(trained_run: Path) -> None:
 def test_lf_evaluate_refuses_bad_arguments(tmp_path: Path) -> None:
     with pytest.raises(SystemExit, match="usage"):
         main(["runs=x"])
-    with pytest.raises(SystemExit, match="no run with a checkpoint"):
+    with pytest.raises(SystemExit, match="no finished run"):
         main([f"sweep={tmp_path}"])
     with pytest.raises(Exception, match="no checkpoint there"):
         main([f"run={tmp_path}"])

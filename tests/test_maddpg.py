@@ -151,5 +151,59 @@ def test_grad_clip_is_per_agent() -> None:
     w = torch.nn.Parameter(torch.zeros(3, 2))
     w.grad = torch.tensor([[3.0, 4.0], [0.3, 0.4], [0.0, 6.0]])
     norms = clip_grad_norm_per_agent([w], 1.0)
-    assert norms.tolist() == pytest.approx([5.0, 0.5, 6.0])
+    assert norms[0].tolist() == pytest.approx([5.0, 0.5, 6.0])
     assert w.grad.norm(dim=1).tolist() == pytest.approx([1.0, 0.5, 1.0], abs=1e-5)
+
+
+def test_td_target_uses_the_target_critics() -> None:
+    _, _, loss, td = _setup()
+    torch.manual_seed(4)
+    base = loss(td)["critic_loss_per_agent"].detach()
+    with torch.no_grad():
+        for p in loss.target_critic_params.values(True, True):
+            if p.is_floating_point():
+                p.mul_(1.5)
+    torch.manual_seed(4)
+    assert (loss(td)["critic_loss_per_agent"].detach() - base).abs().min() > 0
+
+
+def test_actor_regulariser_by_hand() -> None:
+    _, layout, loss, td = _setup(reward="noncom")  # no Gumbel draw: the actor loss is deterministic
+    with_reg = loss(td)["actor_loss_per_agent"].detach()
+    loss.actor_reg = 0.0
+    without = loss(td)["actor_loss_per_agent"].detach()
+    from lf_torchrl.agents.models import padded_obs
+
+    with torch.no_grad(), loss.actor_params.to_module(loss.actor):
+        raw = loss.actor(padded_obs(td, layout))[..., :2]  # each agent's force pre-activation
+    assert torch.allclose(with_reg - without, 1e-3 * raw.pow(2).mean((1, 2)), rtol=1e-4)
+
+
+def test_one_update_soft_updates_the_targets() -> None:
+    """After an update, target = (1 - tau) * old target + tau * new online parameters (tau 0.01)."""
+    from torchrl.objectives import SoftUpdate
+
+    from lf_torchrl.train import Parts, update
+
+    env, _, loss, td = _setup()
+    opt_a = torch.optim.Adam(loss.actor_parameters(), lr=1e-2)
+    opt_c = torch.optim.Adam(loss.critic_parameters(), lr=1e-2)
+    parts = Parts(env, env, None, loss, opt_a, opt_c, SoftUpdate(loss, tau=0.01), None, [])
+    old_target = loss.target_critic_params.clone()
+    before = loss.critic_params.clone()
+    update(parts, td, grad_clip=0.5)
+    for key, new in loss.critic_params.items(True, True):
+        if not new.is_floating_point():
+            continue
+        assert not torch.equal(new, before[key])  # the critic moved
+        expected = 0.99 * old_target[key] + 0.01 * new
+        assert torch.allclose(loss.target_critic_params[key], expected, atol=1e-6)
+
+
+def test_grad_clip_per_tensor() -> None:
+    w = torch.nn.Parameter(torch.zeros(2, 2))
+    b = torch.nn.Parameter(torch.zeros(2, 1))
+    w.grad, b.grad = torch.tensor([[3.0, 4.0], [0.3, 0.4]]), torch.tensor([[12.0], [0.0]])
+    clip_grad_norm_per_agent([w, b], 1.0, per_tensor=True)
+    assert w.grad.norm(dim=1).tolist() == pytest.approx([1.0, 0.5], abs=1e-5)
+    assert b.grad.flatten().tolist() == pytest.approx([1.0, 0.0], abs=1e-5)

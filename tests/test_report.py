@@ -24,10 +24,12 @@ SWEEP = {
 }
 
 
-def _run(sweep: Path, setting: str, seed: int, per_100k: int, leader: float, finished=True, evaluated=True) -> None:
-    run = sweep / f"{setting}_maddpg_seed{seed}"
+def _run(
+    sweep: Path, setting: str, seed: int, per_100k: int, leader: float, finished=True, evaluated=True, algo="maddpg"
+) -> Path:
+    run = sweep / f"{setting}_{algo}_seed{seed}"
     run.mkdir(parents=True)
-    cfg = {"reward": {"name": setting}, "algo": {"name": "maddpg"}, "seed": seed, "curriculum": {"episodes": 5000}}
+    cfg = {"reward": {"name": setting}, "algo": {"name": algo}, "seed": seed, "curriculum": {"episodes": 5000}}
     (run / "config.yaml").write_text(yaml.safe_dump(cfg))
     with (run / "metrics.csv").open("w", newline="") as f:
         w = csv.DictWriter(f, ["episodes", "eval_captures_per_episode"])
@@ -35,10 +37,10 @@ def _run(sweep: Path, setting: str, seed: int, per_100k: int, leader: float, fin
         for i, ep in enumerate((2500, 5000, 7500, 10000)):
             w.writerow({"episodes": ep, "eval_captures_per_episode": per_100k / 2000 * (i + 1) / 4})
     if not finished:
-        return
-    (run / "summary.json").write_text("{}")
+        return run
+    (run / "summary.json").write_text(json.dumps({"episodes": 10000}))
     if not evaluated:
-        return
+        return run
     per_episode = per_100k / 2000
     path = {
         "leader": [[0.1 * t, 0.0] for t in range(5)],
@@ -54,7 +56,8 @@ def _run(sweep: Path, setting: str, seed: int, per_100k: int, leader: float, fin
         "trajectories": [path],
     }
     random = {"captures": 50, "steps": 100_000, "captures_per_episode": 0.025, "leader_captures_per_episode": 0.01}
-    (run / "eval.json").write_text(json.dumps({"trained": trained, "random": random}))
+    (run / "eval.json").write_text(json.dumps({"trained": trained, "random": random, "trained_episodes": 10000}))
+    return run
 
 
 @pytest.fixture
@@ -162,3 +165,28 @@ def test_analysis_section_and_figures(sweep: Path) -> None:
     mean, ci = mean_ci([-12.0, -14.0])
     assert f"| case1 | {mean:+.2f} ± {ci:.2f} |" in md and "| noncom | +0.00 ± 0.00 |" in md
     assert "| case1 | 0.300 | 0.001 | 0.050 | 0.000 |" in md
+
+
+def test_zero_capture_seeds_other_algos_and_stale_evaluations(tmp_path: Path) -> None:
+    for seed, (per_100k, share) in enumerate([(0, 0.0), (0, 0.0), (1000, 0.9)]):
+        _run(tmp_path, "case2", seed, per_100k, share)
+    _run(tmp_path, "case3", 0, 800, 0.0)  # every capture is a follower's
+    _run(tmp_path, "case1", 0, 5000, 0.5, algo="iddpg")  # another algorithm: not in this report
+    stale = _run(tmp_path, "case1", 1, 5000, 0.5)
+    meta = json.loads((stale / "eval.json").read_text())
+    meta["trained_episodes"] = 5000  # evaluated from a checkpoint before the run finished
+    (stale / "eval.json").write_text(json.dumps(meta))
+    out = report(tmp_path)
+    case2 = out["table"]["case2"]
+    assert case2["seeds"] == [0, 1, 2] and case2["seeds_without_captures"] == [0, 1]
+    assert case2["follower_share_per_seed"] == pytest.approx([0.1])  # zero-capture seeds have no share
+    assert case2["leader_share"] == pytest.approx(0.9)
+    assert out["table"]["case3"]["leader_share"] == 0.0  # a real 0, drawn as an all-follower bar
+    assert out["table"]["case1"]["seeds"] == []
+    assert "algo iddpg" in out["problems"]["case1_iddpg_seed0"]
+    assert "stale eval.json" in out["problems"]["case1_maddpg_seed1"]
+    with Image.open(tmp_path / "fig5_capture_share.png") as img:
+        rgb = img.convert("RGB")
+        width, height = rgb.size
+        column = [rgb.getpixel((int(width * 0.61), y)) for y in range(height)]
+        assert any(r > 180 and g < 80 and b < 80 for r, g, b in column)  # case 3's red follower bar is there

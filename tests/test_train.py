@@ -144,3 +144,39 @@ def test_logger_backends(tmp_path: Path) -> None:
     else:
         run(_cfg("logger=tensorboard", "experiment.episodes=8"), tmp_path / "tb")
         assert list((tmp_path / "tb").rglob("events.out.tfevents.*"))
+
+
+def test_resume_without_buffer_refills_before_updating(tmp_path: Path) -> None:
+    cut = tmp_path / "cut"
+    run(_cfg("experiment.save_buffer=false", "experiment.stop_after_batches=4"), cut)
+    updates_at_stop = checkpoint.load(cut / "checkpoint.pt")["progress"]["updates"]
+    summary = run(_cfg("experiment.save_buffer=false", "resume=auto"), cut)
+    progress = checkpoint.load(cut / "checkpoint.pt")["progress"]
+    # The first batch after the resume leaves 100 < 200 transitions in the buffer: its update is skipped,
+    # not run on a near-empty buffer; from the second on (200 in) updates resume, one per batch.
+    assert updates_at_stop == 2 and progress["skipped_updates"] == 1 and summary["updates"] == 2 + 3
+
+
+def test_refused_resume_keeps_the_runs_config_and_checks_the_seed(tmp_path: Path) -> None:
+    cut = tmp_path / "cut"
+    run(_cfg("experiment.stop_after_batches=2"), cut)
+    before = (cut / "config.yaml").read_text()
+    with pytest.raises(checkpoint.CheckpointError, match=r"another seed \(seed: checkpoint 0 vs run 1\)"):
+        run(_cfg("resume=auto", "seed=1"), cut)
+    with pytest.raises(checkpoint.CheckpointError, match="another reward"):
+        run(_cfg("resume=auto", "reward=case2"), cut)
+    assert (cut / "config.yaml").read_text() == before
+
+
+def test_resume_of_a_finished_run_without_weights_returns_its_summary(tmp_path: Path) -> None:
+    done = tmp_path / "done"
+    summary = run(_cfg(), done)
+    (done / "checkpoint.pt").unlink()  # as in the committed results: no weights
+    assert run(_cfg(f"resume={done}"), tmp_path / "other") == summary
+
+
+def test_evaluation_every_few_episodes_even_below_a_batch(tmp_path: Path) -> None:
+    run(_cfg("experiment.eval_every_episodes=3"), tmp_path)  # 2 episodes a batch: evaluate every other batch
+    rows = _rows(tmp_path)
+    evaluated = [int(r["episodes"]) for r in rows if r["eval_captures_per_episode"]]
+    assert evaluated == [4, 6, 10, 12, 16]

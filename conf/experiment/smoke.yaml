@@ -14,4 +14,4 @@ experiment:
 algo:
   batch_size: 64
   learning_starts: 400
-  buffer_size: 100000
+  buffer_size: 5000  # LazyTensorStorage allocates it whole: keep smoke checkpoints small

@@ -129,16 +129,17 @@ class MADDPGLoss(LossModule):
 
 
 @torch.no_grad()
-def clip_grad_norm_per_agent(params, max_norm: float) -> torch.Tensor:
-    """Clip each agent's gradient to `max_norm` (its own norm over all its parameters).
+def clip_grad_norm_per_agent(params, max_norm: float, per_tensor: bool = False) -> torch.Tensor:
+    """Clip each agent's gradients to `max_norm`; returns the norms before clipping.
 
-    Parameters are ensembles, [slots, ...]: slot s of every tensor is agent s's, so the norm is taken
-    per slot, as `clip_grad_norm_` would for separate networks. Returns the norms before clipping.
+    Parameters are ensembles, [slots, ...]: slot s of every tensor is agent s's. By default an agent's
+    norm is taken over all its tensors, as `clip_grad_norm_` would for its own network; `per_tensor`
+    clips each of its tensors on its own, as openai/maddpg's per-variable `clip_by_norm` does.
     """
     grads = [p.grad for p in params if p.grad is not None]
-    sq = torch.stack([g.pow(2).flatten(1).sum(1) for g in grads]).sum(0)  # [slots]
-    norms = sq.sqrt()
+    sq = torch.stack([g.pow(2).flatten(1).sum(1) for g in grads])  # [tensors, slots]
+    norms = sq.sqrt() if per_tensor else sq.sum(0, keepdim=True).sqrt().expand_as(sq)
     scale = (max_norm / (norms + 1e-6)).clamp(max=1.0)
-    for g in grads:
-        g.mul_(scale.view(-1, *([1] * (g.dim() - 1))))
+    for g, s in zip(grads, scale, strict=True):
+        g.mul_(s.view(-1, *([1] * (g.dim() - 1))))
     return norms
