@@ -346,9 +346,9 @@ def analysis_md(runs: list[Run], interventions: dict) -> list[str]:
         lines += ["| setting | " + " | ".join(k.replace("/push_", ", push ") for k in keys) + " |"]
         lines += ["| --- |" + " --- |" * len(keys)]
         for setting, row in interventions.items():
-            lines.append(
-                f"| {setting} | " + " | ".join(f"{m:+.2f} ± {c:.2f}" for m, c in (row[k] for k in keys)) + " |"
-            )
+            n = sum(1 for r in done if r.reward == setting)
+            cells = (f"{m:+.2f} ± {c:.2f}" if n > 1 else f"{m:+.2f}" for m, c in (row[k] for k in keys))
+            lines.append(f"| {setting} ({n} seed{'s' if n > 1 else ''}) | " + " | ".join(cells) + " |")
     lines += ["", "Mutual information (bits, plug-in) and its shuffled-command baseline; confinement; roles:", ""]
     lines += [
         "| setting | speaker | (shuffled) | listener | (shuffled) | prey area trained / random | "
@@ -396,8 +396,9 @@ def results_md(
         mean, ci = mean_ci(row["captures_per_100k"])
         rnd, _ = mean_ci(row["random_per_100k"])
         n = len(row["seeds"])
+        spread = f"± {ci:.0f}" if n > 1 else "n/a (1 seed)"
         lines.append(
-            f"| {setting} | {n} | {mean:.0f} | ± {ci:.0f} | {row['leader_share']:.2f} | {rnd:.0f} |"
+            f"| {setting} | {n} | {mean:.0f} | {spread} | {row['leader_share']:.2f} | {rnd:.0f} |"
             if n
             else f"| {setting} | 0 | - | - | - | - |"
         )

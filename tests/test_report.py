@@ -163,7 +163,7 @@ def test_analysis_section_and_figures(sweep: Path) -> None:
     md = (sweep / "results.md").read_text()
     assert "## What the channel carries" in md
     mean, ci = mean_ci([-12.0, -14.0])
-    assert f"| case1 | {mean:+.2f} ± {ci:.2f} |" in md and "| noncom | +0.00 ± 0.00 |" in md
+    assert f"| case1 (2 seeds) | {mean:+.2f} ± {ci:.2f} |" in md and "| noncom (2 seeds) | +0.00 ± 0.00 |" in md
     assert "| case1 | 0.300 | 0.001 | 0.050 | 0.000 |" in md
 
 

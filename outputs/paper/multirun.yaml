@@ -216,9 +216,10 @@ algo:
   tau: 0.01
   buffer_size: 1000000
   grad_clip: 0.5
+  grad_clip_per_tensor: false
   actor_reg: 0.001
   frames_per_update: 100
-  learning_starts: 51200
+  learning_starts: null
   noise_std: 0.1
   gumbel_tau: 1.0
   share_follower_params: false
@@ -238,4 +239,5 @@ logger:
 seed: 0
 device: cpu
 compile_env: false
+threads: 0
 resume: auto

@@ -1,0 +1,3 @@
+- seed=0
+- reward=case3
+- resume=auto

@@ -1,0 +1,3 @@
+- seed=0
+- reward=noncom
+- resume=auto
