@@ -238,7 +238,9 @@ def analyze_run(run_dir: Path, games: int = 1000, seed: int = EVAL_SEED) -> dict
     result["intervention_change"] = interventions
     result["meaning"] = meaning(base_rollout)
     result["information"] = speaker_listener(base_rollout)
-    random = rollout(RandomPolicy(env), env, seed)
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        random = rollout(RandomPolicy(env), env, seed)
     result["confinement"] = {
         "trained": confinement(base_rollout, cfg.env.prey.waypoint_offset),
         "random": confinement(random, cfg.env.prey.waypoint_offset),

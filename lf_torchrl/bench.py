@@ -131,7 +131,9 @@ def train_benchmark(args: argparse.Namespace) -> dict:
     exp, algo = cfg.experiment, cfg.algo
     frames_per_batch = exp.num_envs * exp.steps_per_batch
     updates_per_batch = frames_per_batch // algo.frames_per_update
-    warm = -(-algo.learning_starts // frames_per_batch)  # batches that fill the buffer before updates start
+    # Batches that fill the buffer before updates start, then one untimed batch of updates (Adam state,
+    # allocator): the projection is of the steady state a 22,000-round run spends its time in.
+    warm = -(-algo.learning_starts // frames_per_batch) + 1
     collector = Collector(
         parts.env,
         parts.policy,
@@ -150,18 +152,19 @@ def train_benchmark(args: argparse.Namespace) -> dict:
         times["collect"] += (now - tick) * timed
         parts.buffer.extend(batch.select(*parts.stored_keys).reshape(-1))
         times["extend"] += (time.perf_counter() - now) * timed
-        if timed:
+        if i >= warm - 1 and len(parts.buffer) >= algo.learning_starts:
             now = time.perf_counter()
             samples = parts.buffer.sample(updates_per_batch * algo.batch_size).reshape(updates_per_batch, -1)
             sync()
-            times["sample"] += time.perf_counter() - now
+            times["sample"] += (time.perf_counter() - now) * timed
             now = time.perf_counter()
             for sample in samples.unbind(0):
                 update(parts, sample, algo.grad_clip, algo.grad_clip_per_tensor)
             sync()
-            times["update"] += time.perf_counter() - now
-            done = (i - warm + 1) * updates_per_batch
-            _log(f"batch {i - warm + 1}/{args.batches}: {times['update'] / done * 1e3:.1f} ms/update")
+            if timed:
+                times["update"] += time.perf_counter() - now
+                done = (i - warm + 1) * updates_per_batch
+                _log(f"batch {i - warm + 1}/{args.batches}: {times['update'] / done * 1e3:.1f} ms/update")
         tick = time.perf_counter()
     collector.shutdown()
     frames = args.batches * frames_per_batch

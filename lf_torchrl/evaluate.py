@@ -126,7 +126,9 @@ def evaluate_run(run_dir: Path, episodes: int = 2000, seed: int = EVAL_SEED, rec
         "trained": capture_stats(trained.policy, env, seed, record=record),
     }
     result["eval_wall_s"] = round(time.perf_counter() - start, 3)
-    result["random"] = capture_stats(RandomPolicy(env), env, seed)
+    with torch.random.fork_rng(devices=[]):  # random actions from a fixed seed: the same baseline every time
+        torch.manual_seed(seed)
+        result["random"] = capture_stats(RandomPolicy(env), env, seed)
     result["untrained"] = capture_stats(untrained.policy, env, seed)
     result["trained_over_random"] = result["trained"]["captures_per_episode"] / max(
         result["random"]["captures_per_episode"], 1e-9

@@ -4,6 +4,7 @@ import json
 from pathlib import Path
 
 import pytest
+import torch
 from tensordict.nn import TensorDictModuleBase
 
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
@@ -75,3 +76,10 @@ def test_lf_evaluate_refuses_bad_arguments(tmp_path: Path) -> None:
         main([f"sweep={tmp_path}"])
     with pytest.raises(Exception, match="no checkpoint there"):
         main([f"run={tmp_path}"])
+
+
+def test_random_baseline_is_reproducible(trained_run: Path) -> None:
+    torch.manual_seed(123)
+    a = evaluate_run(trained_run, episodes=20)["random"]
+    torch.manual_seed(456)  # whatever the global generator holds, the baseline is drawn from the eval seed
+    assert evaluate_run(trained_run, episodes=20)["random"] == a
