@@ -113,13 +113,13 @@ hydra:
     - hydra.sweep.dir=outputs/paper
     - hydra.mode=MULTIRUN
     task:
-    - seed=0,1
+    - seed=2
     - reward=case1,case2,case3,noncom
     - resume=auto
   job:
     name: train
     chdir: false
-    override_dirname: resume=auto,reward=case1,case2,case3,noncom,seed=0,1
+    override_dirname: resume=auto,reward=case1,case2,case3,noncom,seed=2
     id: ???
     num: ???
     config_name: config
@@ -236,7 +236,7 @@ experiment:
 logger:
   backend: csv
   project: lf-torchrl
-seed: 0
+seed: 2
 device: cpu
 compile_env: false
 threads: 0

@@ -1,0 +1,3 @@
+- seed=2
+- reward=case1
+- resume=auto

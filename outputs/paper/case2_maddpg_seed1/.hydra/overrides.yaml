@@ -1,0 +1,3 @@
+- seed=1
+- reward=case2
+- resume=auto

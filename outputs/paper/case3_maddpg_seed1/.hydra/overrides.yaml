@@ -1,0 +1,3 @@
+- seed=1
+- reward=case3
+- resume=auto
