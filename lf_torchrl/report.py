@@ -174,6 +174,12 @@ def _plt():
     return plt
 
 
+def _save(plt, fig, path: Path, dpi: int) -> None:
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+
+
 def fig4(table: dict[str, dict], path: Path) -> None:
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6, 4))
@@ -187,9 +193,7 @@ def fig4(table: dict[str, dict], path: Path) -> None:
     ax.set_xticks(range(len(SETTINGS)), ["Case 1", "Case 2", "Case 3", "non-COM"])
     ax.set_ylabel("captures per 100,000 steps")
     ax.set_title("Captures per setting: mean, 95% CI over seeds, each seed")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _save(plt, fig, path, 120)
 
 
 def fig5(table: dict[str, dict], path: Path) -> None:
@@ -205,9 +209,7 @@ def fig5(table: dict[str, dict], path: Path) -> None:
     ax.set_ylim(0, 1)
     ax.legend(loc="upper right")
     ax.set_title("Who captures: leader vs followers")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _save(plt, fig, path, 120)
 
 
 def fig6(runs: list[Run], path: Path) -> None:
@@ -235,9 +237,7 @@ def fig6(runs: list[Run], path: Path) -> None:
                 ax.plot(*followers[t : t + 2, j].T, color="#d62728" if sees[t, j] else "black", lw=1.0)
         ax.text(-1.25, 1.15, f"seed {good[0].seed}", fontsize=8)
     fig.suptitle("Movement loci, one greedy episode: leader purple, prey green, follower red while it sees the prey")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(plt, fig, path, 110)
 
 
 def learning_curves(runs: list[Run], path: Path) -> None:
@@ -262,9 +262,7 @@ def learning_curves(runs: list[Run], path: Path) -> None:
     ax.set_xlabel("training episodes")
     ax.set_ylabel("greedy captures per episode")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _save(plt, fig, path, 120)
 
 
 def fig_interventions(runs: list[Run], path: Path) -> dict[str, dict[str, tuple[float, float]]]:
@@ -292,9 +290,7 @@ def fig_interventions(runs: list[Run], path: Path) -> dict[str, dict[str, tuple[
     ax.set_ylabel("change in captures per episode")
     ax.set_title("Command interventions vs the unmodified policy (95% CI over seeds)")
     ax.legend(fontsize=7, ncol=4)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _save(plt, fig, path, 120)
     return table
 
 
@@ -329,9 +325,7 @@ def fig_command_meaning(runs: list[Run], path: Path) -> None:
         bottom.set_ylim(-1.1, 1.1)
         bottom.set_aspect("equal")
         bottom.set_title("followers' mean force on hearing each command", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(plt, fig, path, 110)
 
 
 def analysis_md(runs: list[Run], interventions: dict) -> list[str]:

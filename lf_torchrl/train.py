@@ -40,7 +40,7 @@ from lf_torchrl.config import CONF_DIR, make_env, register_configs, resolve_defa
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 from lf_torchrl.evaluate import capture_stats
 
-EVAL_SEED = 1_000_003  # the in-training evaluation replays the same games every time
+TRAIN_EVAL_SEED = 1_000_003  # the in-training evaluation replays the same games every time
 SHAPING_SECTIONS = ("env", "reward", "curriculum", "algo", "experiment", "seed")  # a resumed run must match these
 PER_PROCESS = ("experiment.stop_after_batches",)  # ... except these, which belong to one process
 EVAL_COLUMNS = (
@@ -80,7 +80,7 @@ def build(cfg: DictConfig) -> Parts:
     seed_everything(cfg.seed)
     env = make_env(cfg)
     eval_env = LeaderFollowerEnv(
-        cfg.env, cfg.reward, 0, num_envs=cfg.experiment.eval_games, device=cfg.device, seed=EVAL_SEED
+        cfg.env, cfg.reward, 0, num_envs=cfg.experiment.eval_games, device=cfg.device, seed=TRAIN_EVAL_SEED
     )
     algo = cfg.algo
     layout = JointLayout.of(env)
@@ -320,7 +320,7 @@ def train(cfg: DictConfig, run_dir: Path, resume_from: dict | None = None) -> di
             row["loss_actor"] = losses["loss_actor"].item()
             row["q_mean"] = losses["q_mean"].item()
         if eval_every and (episodes // eval_every > before // eval_every or episodes >= exp.episodes):
-            stats = capture_stats(parts.policy, parts.eval_env, EVAL_SEED)
+            stats = capture_stats(parts.policy, parts.eval_env, TRAIN_EVAL_SEED)
             row.update({f"eval_{k}": stats[k] for k in EVAL_COLUMNS})
         metrics.append(row)
         if logger is not None:
@@ -345,7 +345,7 @@ def train(cfg: DictConfig, run_dir: Path, resume_from: dict | None = None) -> di
     bar.close()
     collector.shutdown()
 
-    final = capture_stats(parts.policy, parts.eval_env, EVAL_SEED, episodes=1)
+    final = capture_stats(parts.policy, parts.eval_env, TRAIN_EVAL_SEED, episodes=1)
     summary = {
         "episodes": progress.frames // max_steps,
         "frames": progress.frames,
