@@ -375,6 +375,16 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | None:
         saved.experiment.stop_after_batches = cfg.experiment.stop_after_batches
         return train(saved, run_dir, resume_from=payload)
     if (run_dir / "summary.json").is_file() and cfg.resume == "auto":
+        # Skip only a finished run of this very config: a sweep over other keys must not skip into it.
+        finished = resolve_defaults(saved_config(OmegaConf.to_container(OmegaConf.load(run_dir / "config.yaml"))))
+        current = OmegaConf.to_container(resolve_defaults(cfg.copy()), resolve=True)
+        checkpoint.check_compatible(
+            run_dir / "config.yaml",
+            OmegaConf.to_container(finished, resolve=True),
+            current,
+            SHAPING_SECTIONS,
+            PER_PROCESS,
+        )
         print(f"[lf-train] {run_dir} is finished; skipping", file=sys.stderr)
         return json.loads((run_dir / "summary.json").read_text())
     ckpt = run_dir / checkpoint.CHECKPOINT

@@ -180,3 +180,11 @@ def test_evaluation_every_few_episodes_even_below_a_batch(tmp_path: Path) -> Non
     rows = _rows(tmp_path)
     evaluated = [int(r["episodes"]) for r in rows if r["eval_captures_per_episode"]]
     assert evaluated == [4, 6, 10, 12, 16]
+
+
+def test_resume_auto_never_skips_into_another_configs_run(tmp_path: Path) -> None:
+    run(_cfg(), tmp_path / "done")
+    with pytest.raises(
+        checkpoint.CheckpointError, match=r"another env \(env\.view_radius: checkpoint 0\.5 vs run 0\.3\)"
+    ):
+        run(_cfg("resume=auto", "env.view_radius=0.3"), tmp_path / "done")
