@@ -1,0 +1,3 @@
+- seed=2
+- reward=case3
+- resume=auto

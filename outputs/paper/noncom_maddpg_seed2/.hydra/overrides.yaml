@@ -1,0 +1,3 @@
+- seed=2
+- reward=noncom
+- resume=auto
