@@ -5,7 +5,18 @@ hydra:
     dir: outputs/paper
     subdir: ${reward.name}_${algo.name}_seed${seed}
   launcher:
-    _target_: hydra._internal.core_plugins.basic_launcher.BasicLauncher
+    _target_: hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher
+    n_jobs: 2
+    backend: null
+    prefer: processes
+    require: null
+    verbose: 0
+    timeout: null
+    pre_dispatch: 2*n_jobs
+    batch_size: auto
+    temp_folder: null
+    max_nbytes: null
+    mmap_mode: r
   sweeper:
     _target_: hydra._internal.core_plugins.basic_sweeper.BasicSweeper
     max_batch_size: null
@@ -110,16 +121,19 @@ hydra:
   output_subdir: .hydra
   overrides:
     hydra:
+    - hydra/launcher=joblib
+    - hydra.launcher.n_jobs=2
     - hydra.sweep.dir=outputs/paper
     - hydra.mode=MULTIRUN
     task:
-    - seed=2
+    - threads=1
+    - seed=range(10)
     - reward=case1,case2,case3,noncom
     - resume=auto
   job:
     name: train
     chdir: false
-    override_dirname: resume=auto,reward=case1,case2,case3,noncom,seed=2
+    override_dirname: resume=auto,reward=case1,case2,case3,noncom,seed=range(10),threads=1
     id: ???
     num: ???
     config_name: config
@@ -159,7 +173,7 @@ hydra:
       hydra/hydra_help: default
       hydra/help: default
       hydra/sweeper: basic
-      hydra/launcher: basic
+      hydra/launcher: joblib
       hydra/output: default
   verbose: false
 env:
@@ -236,8 +250,8 @@ experiment:
 logger:
   backend: csv
   project: lf-torchrl
-seed: 2
+seed: 0
 device: cpu
 compile_env: false
-threads: 0
+threads: 1
 resume: auto

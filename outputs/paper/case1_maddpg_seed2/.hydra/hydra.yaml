@@ -5,7 +5,18 @@ hydra:
     dir: outputs/paper
     subdir: ${reward.name}_${algo.name}_seed${seed}
   launcher:
-    _target_: hydra._internal.core_plugins.basic_launcher.BasicLauncher
+    _target_: hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher
+    n_jobs: 2
+    backend: null
+    prefer: processes
+    require: null
+    verbose: 0
+    timeout: null
+    pre_dispatch: 2*n_jobs
+    batch_size: auto
+    temp_folder: null
+    max_nbytes: null
+    mmap_mode: r
   sweeper:
     _target_: hydra._internal.core_plugins.basic_sweeper.BasicSweeper
     max_batch_size: null
@@ -110,18 +121,21 @@ hydra:
   output_subdir: .hydra
   overrides:
     hydra:
+    - hydra/launcher=joblib
+    - hydra.launcher.n_jobs=2
     - hydra.sweep.dir=outputs/paper
     - hydra.mode=MULTIRUN
     task:
+    - threads=1
     - seed=2
     - reward=case1
     - resume=auto
   job:
     name: train
     chdir: false
-    override_dirname: resume=auto,reward=case1,seed=2
-    id: '0'
-    num: 0
+    override_dirname: resume=auto,reward=case1,seed=2,threads=1
+    id: train_8
+    num: 8
     config_name: config
     env_set: {}
     env_copy: []
@@ -159,6 +173,6 @@ hydra:
       hydra/hydra_help: default
       hydra/help: default
       hydra/sweeper: basic
-      hydra/launcher: basic
+      hydra/launcher: joblib
       hydra/output: default
   verbose: false

@@ -1,3 +1,4 @@
+- threads=1
 - seed=2
 - reward=case1
 - resume=auto

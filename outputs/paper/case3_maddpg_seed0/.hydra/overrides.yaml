@@ -1,3 +1,4 @@
+- threads=1
 - seed=0
 - reward=case3
 - resume=auto

@@ -75,5 +75,5 @@ logger:
 seed: 2
 device: cpu
 compile_env: false
-threads: 0
+threads: 1
 resume: auto

@@ -1,3 +1,4 @@
+- threads=1
 - seed=1
 - reward=noncom
 - resume=auto
