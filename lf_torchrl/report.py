@@ -42,6 +42,7 @@ class Run:
     eval: dict | None = None
     analysis: dict | None = None  # lf-analyze's analysis.json, when there is one
     curve: list[tuple[float, float]] = field(default_factory=list)  # (episodes, greedy captures per episode)
+    wall_s: float | None = None  # the training loop's seconds, from summary.json
     problem: str | None = None  # why this run is not in the averages
 
 
@@ -67,7 +68,8 @@ def load_runs(sweep: Path, algo: str = "maddpg") -> list[Run]:
         else:
             try:
                 run.eval = json.loads(eval_path.read_text())
-                finished = json.loads(summary.read_text()).get("episodes")
+                done = json.loads(summary.read_text())
+                finished, run.wall_s = done.get("episodes"), done.get("wall_s")
             except json.JSONDecodeError as err:
                 run.problem = f"eval.json or summary.json unreadable ({err})"
             else:
@@ -416,7 +418,31 @@ def results_md(
         "",
     ]
     lines += analysis_md(runs, interventions or {})
+    lines += compute_md(runs)
     return "\n".join(lines)
+
+
+def compute_md(runs: list[Run]) -> list[str]:
+    """What the averaged runs cost: training-loop seconds per run (summary.json) and evaluation seconds."""
+    lines = ["", "## Compute", ""]
+    lines += ["| setting | runs | training s per run: min / median / max | total h | eval s per run (median) |"]
+    lines += ["| --- | --- | --- | --- | --- |"]
+    total = 0.0
+    for setting in SETTINGS:
+        good = [r for r in runs if r.reward == setting and r.eval is not None]
+        walls = [r.wall_s for r in good if r.wall_s is not None]
+        evals = [r.eval["eval_wall_s"] for r in good if "eval_wall_s" in r.eval]
+        if not walls:
+            lines.append(f"| {setting} | {len(good)} | - | - | - |")
+            continue
+        total += sum(walls)
+        ev = f"{np.median(evals):.2f}" if evals else "-"
+        lines.append(
+            f"| {setting} | {len(good)} | {min(walls):.0f} / {np.median(walls):.0f} / {max(walls):.0f} "
+            f"| {sum(walls) / 3600:.2f} | {ev} |"
+        )
+    lines += ["", f"All settings: {total / 3600:.2f} h of training loop.", ""]
+    return lines
 
 
 def report(sweep: Path, algo: str = "maddpg") -> dict:

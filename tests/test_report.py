@@ -38,7 +38,7 @@ def _run(
             w.writerow({"episodes": ep, "eval_captures_per_episode": per_100k / 2000 * (i + 1) / 4})
     if not finished:
         return run
-    (run / "summary.json").write_text(json.dumps({"episodes": 10000}))
+    (run / "summary.json").write_text(json.dumps({"episodes": 10000, "wall_s": 100.0 * (seed + 1)}))
     if not evaluated:
         return run
     per_episode = per_100k / 2000
@@ -56,7 +56,8 @@ def _run(
         "trajectories": [path],
     }
     random = {"captures": 50, "steps": 100_000, "captures_per_episode": 0.025, "leader_captures_per_episode": 0.01}
-    (run / "eval.json").write_text(json.dumps({"trained": trained, "random": random, "trained_episodes": 10000}))
+    evaluation = {"trained": trained, "random": random, "trained_episodes": 10000, "eval_wall_s": 0.5}
+    (run / "eval.json").write_text(json.dumps(evaluation))
     return run
 
 
@@ -87,6 +88,10 @@ def test_every_figure_and_the_table(sweep: Path) -> None:
     md = (sweep / "results.md").read_text()
     assert "| case1 | 3 | 1100 | ± 248 |" in md
     assert "`case2_maddpg_seed7`: unfinished or failed" in md and "`case3_maddpg_seed8`: not evaluated" in md
+    # compute: only the averaged runs count; seeds s take 100 (s + 1) s
+    assert "| case1 | 3 | 100 / 200 / 300 | 0.17 | 0.50 |" in md
+    assert "| case2 | 2 | 100 / 150 / 200 | 0.08 | 0.50 |" in md
+    assert f"All settings: {(600 + 300 + 300 + 300) / 3600:.2f} h of training loop." in md
 
 
 def test_claims_are_tested_not_asserted(sweep: Path) -> None:
