@@ -11,7 +11,9 @@ under the sweep dir:
 - `learning_curves.png`: greedy captures per episode during training, mean and CI over seeds, the
   curriculum's end marked;
 - `results.md`: the table behind the figures, every run that is missing or failed, and each of the
-  paper's claims with a Welch t-test over seeds and whether it holds here.
+  paper's claims with a one-sided t-test over seeds and whether it holds here, alone and after a
+  Holm correction over all the claims (they are tested together, so one in twenty false passes at
+  alpha = 0.05 is not what a reader should expect of the table).
 """
 
 from __future__ import annotations
@@ -141,6 +143,20 @@ def one_sample(values: list[float], threshold: float) -> tuple[float, bool]:
     return p, bool(p < ALPHA)
 
 
+def holm(pvalues: list[float]) -> list[float]:
+    """Holm-Bonferroni adjusted p-values, in the given order; NaN stays NaN and is not counted.
+
+    By hand because scipy offers only the Benjamini-Hochberg FDR control, and this family-wise
+    correction is the one for "does each claim hold"; statsmodels is not worth a dependency for it.
+    """
+    order = sorted((p, i) for i, p in enumerate(pvalues) if not math.isnan(p))
+    adjusted, running = [math.nan] * len(pvalues), 0.0
+    for rank, (p, i) in enumerate(order):
+        running = max(running, min(1.0, (len(order) - rank) * p))
+        adjusted[i] = running
+    return adjusted
+
+
 def claims(table: dict[str, dict]) -> list[dict]:
     """The paper's claims (V-C), each with its test over seeds."""
     out = []
@@ -161,6 +177,8 @@ def claims(table: dict[str, dict]) -> list[dict]:
     for other in ("case1", "case2"):
         p, holds = welch(table["case3"]["captures_per_100k"], table[other]["captures_per_100k"])
         out.append({"claim": f"case3 captures more than {other}", "test": "Welch t, one-sided", "p": p, "holds": holds})
+    for c, p_holm in zip(out, holm([c["p"] for c in out]), strict=True):
+        c["p_holm"], c["holds_holm"] = p_holm, bool(p_holm < ALPHA)
     return out
 
 
@@ -408,10 +426,12 @@ def results_md(
     lines += ["", "## Missing or failed runs (not averaged)", ""]
     lines += [f"- `{r.dir.name}`: {r.problem}" for r in problems] or ["- none"]
     lines += ["", f"## The paper's claims (one-sided tests over seeds, alpha = {ALPHA})", ""]
-    lines += ["| claim | test | p | holds here |", "| --- | --- | --- | --- |"]
+    lines += ["| claim | test | p | holds here | Holm p (all claims) | holds, Holm |", "|" + " --- |" * 6]
     for c in tested:
         p = "n/a (fewer than 2 seeds)" if math.isnan(c["p"]) else f"{c['p']:.3g}"
-        lines.append(f"| {c['claim']} | {c['test']} | {p} | {'yes' if c['holds'] else 'no'} |")
+        p_holm = "n/a" if math.isnan(c["p_holm"]) else f"{c['p_holm']:.3g}"
+        yes = {True: "yes", False: "no"}
+        lines.append(f"| {c['claim']} | {c['test']} | {p} | {yes[c['holds']]} | {p_holm} | {yes[c['holds_holm']]} |")
     lines += [
         "",
         "Figures: `fig4_captures.png`, `fig5_capture_share.png`, `fig6_loci.png`, `learning_curves.png`.",
@@ -473,7 +493,8 @@ def main(argv: list[str] | None = None) -> None:
         )
     out = report(Path(args["sweep"]), args.get("algo", "maddpg"))
     for c in out["claims"]:
-        print(f"{'HOLDS' if c['holds'] else 'no   '}  {c['claim']}  (p={c['p']:.3g})", file=sys.stderr)
+        verdict = f"{'HOLDS' if c['holds'] else 'no   '}  {c['claim']}  (p={c['p']:.3g}, Holm {c['p_holm']:.3g})"
+        print(verdict, file=sys.stderr)
     for name, problem in out["problems"].items():
         print(f"missing: {name}: {problem}", file=sys.stderr)
 

@@ -2,13 +2,14 @@
 
 import csv
 import json
+import math
 from pathlib import Path
 
 import pytest
 import yaml
 from PIL import Image
 
-from lf_torchrl.report import main, mean_ci, report
+from lf_torchrl.report import holm, main, mean_ci, report
 
 # captures per 100k steps and the leader's share of them, per (setting, seed)
 SWEEP = {
@@ -101,6 +102,17 @@ def test_claims_are_tested_not_asserted(sweep: Path) -> None:
     assert claims["case1: most captures are the leader's"]["holds"]  # shares 0.75 on every seed
     assert claims["case2: most captures are the followers'"]["holds"]
     assert 0 < claims["case3 captures more than case1"]["p"] < 0.05
+    ps = [c["p"] for c in claims.values()]
+    assert [c["p_holm"] for c in claims.values()] == pytest.approx(holm(ps))
+    assert all(c["p_holm"] >= c["p"] for c in claims.values())
+
+
+def test_holm_by_hand() -> None:
+    # sorted 0.005, 0.01, 0.03, 0.04 -> x4, x3, x2, x1 = 0.02, 0.03, 0.06, 0.04 -> running max 0.06
+    assert holm([0.01, 0.04, 0.03, 0.005]) == pytest.approx([0.03, 0.06, 0.06, 0.02])
+    adjusted = holm([0.2, math.nan, 0.6])  # NaN is no test: the family is two
+    assert adjusted[0] == pytest.approx(0.4) and math.isnan(adjusted[1]) and adjusted[2] == pytest.approx(0.6)
+    assert holm([0.9, 0.8]) == pytest.approx([1.0, 1.0])  # 2 x 0.8 capped at 1, and monotone after it
 
 
 def test_a_single_seed_gives_no_test(tmp_path: Path) -> None:
