@@ -30,7 +30,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from lf_torchrl.env import prey as prey_rules
 from lf_torchrl.env.leader_follower import N_COMMANDS, LeaderFollowerEnv
-from lf_torchrl.evaluate import EVAL_SEED, RandomPolicy
+from lf_torchrl.evaluate import EVAL_SEED, RandomPolicy, finished_runs
 
 INTERVENTIONS = ("kept", "free", "random", "shuffled")
 GRID_CELLS = 26  # the occupancy grid over [-1.3, 1.3]^2: cells of 0.1 x 0.1
@@ -255,11 +255,9 @@ def main(argv: list[str] | None = None) -> None:
     args = dict(a.split("=", 1) for a in (sys.argv[1:] if argv is None else argv) if "=" in a)
     if set(args) - {"run", "sweep", "games"} or not ({"run", "sweep"} & set(args)):
         raise SystemExit(f"usage: lf-analyze run=<run dir> | sweep=<sweep dir> [games=N]; got {args}")
-    runs = (
-        [Path(args["run"])] if "run" in args else sorted(p.parent for p in Path(args["sweep"]).glob("*/summary.json"))
-    )
+    runs = [Path(args["run"])] if "run" in args else finished_runs(Path(args["sweep"]), "lf-analyze")
     if not runs:
-        raise SystemExit(f"sweep={args['sweep']}: no finished run (summary.json) under it")
+        raise SystemExit(f"sweep={args['sweep']}: no finished run (summary.json and checkpoint.pt) under it")
     for run_dir in runs:
         res = analyze_run(run_dir, int(args.get("games", 1000)))
         info = res["information"]

@@ -137,6 +137,26 @@ def evaluate_run(run_dir: Path, episodes: int = 2000, seed: int = EVAL_SEED, rec
     return result
 
 
+def finished_runs(sweep: Path, tool: str) -> list[Path]:
+    """The sweep's runs with summary.json and checkpoint.pt; each run left out is named, never lost.
+
+    An unfinished run would be judged from a partial checkpoint; a finished one without its weights
+    (they are not committed: a fresh clone has none) keeps the eval.json / analysis.json it has.
+    """
+    from lf_torchrl import checkpoint
+
+    runs, dirs = [], {p.parent for name in ("summary.json", checkpoint.CHECKPOINT) for p in sweep.glob(f"*/{name}")}
+    for run_dir in sorted(dirs):
+        finished, weights = (run_dir / "summary.json").is_file(), (run_dir / checkpoint.CHECKPOINT).is_file()
+        if finished and weights:
+            runs.append(run_dir)
+        elif weights:
+            print(f"[{tool}] {run_dir}: unfinished (no summary.json); left out", file=sys.stderr)
+        elif finished:
+            print(f"[{tool}] {run_dir}: no checkpoint.pt; left out, its results kept", file=sys.stderr)
+    return runs
+
+
 def main(argv: list[str] | None = None) -> None:
     """`lf-evaluate run=<dir> | sweep=<dir> [episodes=2000] [seed=...]`."""
     args = dict(a.split("=", 1) for a in (sys.argv[1:] if argv is None else argv) if "=" in a)
@@ -145,14 +165,7 @@ def main(argv: list[str] | None = None) -> None:
         raise SystemExit(
             f"usage: lf-evaluate run=<run dir> | sweep=<sweep dir> [episodes=N] [seed=S]; got {unknown or args}"
         )
-    if "run" in args:
-        runs = [Path(args["run"])]
-    else:  # finished runs only: an unfinished one would be judged from a partial checkpoint
-        sweep = Path(args["sweep"])
-        runs = sorted(p.parent for p in sweep.glob("*/summary.json") if (p.parent / "checkpoint.pt").is_file())
-        for p in sorted(sweep.glob("*/checkpoint.pt")):
-            if not (p.parent / "summary.json").is_file():
-                print(f"[lf-evaluate] {p.parent}: unfinished (no summary.json); not evaluated", file=sys.stderr)
+    runs = [Path(args["run"])] if "run" in args else finished_runs(Path(args["sweep"]), "lf-evaluate")
     if not runs:
         raise SystemExit(f"sweep={args['sweep']}: no finished run (summary.json and checkpoint.pt) under it")
     for run_dir in runs:

@@ -8,7 +8,7 @@ import torch
 from tensordict.nn import TensorDictModuleBase
 
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
-from lf_torchrl.evaluate import capture_stats, evaluate_run, main
+from lf_torchrl.evaluate import capture_stats, evaluate_run, finished_runs, main
 from scenes import STILL, zero_actions
 
 
@@ -76,6 +76,20 @@ def test_lf_evaluate_refuses_bad_arguments(tmp_path: Path) -> None:
         main([f"sweep={tmp_path}"])
     with pytest.raises(Exception, match="no checkpoint there"):
         main([f"run={tmp_path}"])
+
+
+def test_a_sweep_evaluates_finished_runs_and_names_the_rest(tmp_path: Path, capsys) -> None:
+    for name, files in {"done": ("summary.json", "checkpoint.pt"), "running": ("checkpoint.pt",)}.items():
+        (tmp_path / name).mkdir()
+        for f in files:
+            (tmp_path / name / f).write_text("{}")
+    (tmp_path / "cloned").mkdir()  # a fresh clone: results committed, weights not
+    for f in ("summary.json", "eval.json"):
+        (tmp_path / "cloned" / f).write_text("{}")
+    assert finished_runs(tmp_path, "lf-evaluate") == [tmp_path / "done"]
+    err = capsys.readouterr().err
+    assert f"{tmp_path / 'running'}: unfinished" in err and f"{tmp_path / 'cloned'}: no checkpoint.pt" in err
+    assert (tmp_path / "cloned" / "eval.json").read_text() == "{}"
 
 
 def test_random_baseline_is_reproducible(trained_run: Path) -> None:
