@@ -1,0 +1,4 @@
+- threads=1
+- seed=6
+- reward=case3
+- resume=auto
