@@ -384,7 +384,7 @@ def analysis_md(runs: list[Run], interventions: dict) -> list[str]:
         share = np.mean([a["roles"]["capture_share"][0] for a in found])
         lines.append(
             f"| {setting} | {speaker} | {speaker0} | {listener} | {listener0} | {area:.2f} / {area_r:.2f} | "
-            f"{dist:.2f} | {share:.2f} |"
+            f"{dist:.2f} | {share:.3f} |"
         )
     lines += ["", "Figures: `fig_interventions.png`, `fig_command_meaning.png`.", ""]
     return lines
@@ -412,7 +412,7 @@ def results_md(
         n = len(row["seeds"])
         spread = f"± {ci:.0f}" if n > 1 else "n/a (1 seed)"
         lines.append(
-            f"| {setting} | {n} | {mean:.0f} | {spread} | {row['leader_share']:.2f} | {rnd:.0f} |"
+            f"| {setting} | {n} | {mean:.0f} | {spread} | {row['leader_share']:.3f} | {rnd:.0f} |"
             if n
             else f"| {setting} | 0 | - | - | - | - |"
         )

@@ -87,7 +87,7 @@ def test_every_figure_and_the_table(sweep: Path) -> None:
     mean, ci = mean_ci([1000, 1200, 1100])
     assert mean == 1100 and ci == pytest.approx(4.302653 * 100 / 3**0.5, rel=1e-5)
     md = (sweep / "results.md").read_text()
-    assert "| case1 | 3 | 1100 | ± 248 |" in md
+    assert "| case1 | 3 | 1100 | ± 248 | 0.750 |" in md
     assert "`case2_maddpg_seed7`: unfinished or failed" in md and "`case3_maddpg_seed8`: not evaluated" in md
     # compute: only the averaged runs count; seeds s take 100 (s + 1) s
     assert "| case1 | 3 | 100 / 200 / 300 | 0.17 | 0.50 |" in md
