@@ -1,0 +1,4 @@
+- threads=1
+- seed=8
+- reward=noncom
+- resume=auto
