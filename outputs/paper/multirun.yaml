@@ -127,13 +127,13 @@ hydra:
     - hydra.mode=MULTIRUN
     task:
     - threads=1
-    - seed=range(10)
+    - seed=range(3,10)
     - reward=case1,case2,case3,noncom
     - resume=auto
   job:
     name: train
     chdir: false
-    override_dirname: resume=auto,reward=case1,case2,case3,noncom,seed=range(10),threads=1
+    override_dirname: resume=auto,reward=case1,case2,case3,noncom,seed=range(3,10),threads=1
     id: ???
     num: ???
     config_name: config

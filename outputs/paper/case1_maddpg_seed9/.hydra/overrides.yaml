@@ -1,0 +1,4 @@
+- threads=1
+- seed=9
+- reward=case1
+- resume=auto

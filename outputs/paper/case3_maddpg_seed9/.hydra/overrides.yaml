@@ -1,0 +1,4 @@
+- threads=1
+- seed=9
+- reward=case3
+- resume=auto
