@@ -298,7 +298,7 @@ def fig_interventions(runs: list[Run], path: Path) -> dict[str, dict[str, tuple[
         table[setting] = {k: mean_ci([f[k] for f in found]) for k in keys}
     if not table:
         return table
-    fig, ax = plt.subplots(figsize=(10, 4))
+    fig, ax = plt.subplots(figsize=(10, 4.6))
     width = 0.8 / len(keys)
     for i, key in enumerate(keys):
         xs = [j + i * width for j, s in enumerate(SETTINGS) if s in table]
@@ -309,7 +309,7 @@ def fig_interventions(runs: list[Run], path: Path) -> dict[str, dict[str, tuple[
     ax.set_xticks([j + 0.4 - width / 2 for j in range(len(SETTINGS))], ["Case 1", "Case 2", "Case 3", "non-COM"])
     ax.set_ylabel("change in captures per episode")
     ax.set_title("Command interventions vs the unmodified policy (95% CI over seeds)")
-    ax.legend(fontsize=7, ncol=4)
+    ax.legend(fontsize=7, ncol=4, loc="upper center", bbox_to_anchor=(0.5, -0.1))  # below: bars reach the bottom
     _save(plt, fig, path, 120)
     return table
 
