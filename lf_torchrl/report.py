@@ -12,8 +12,8 @@ under the sweep dir:
   curriculum's end marked;
 - `results.md`: the table behind the figures, every run that is missing or failed, and each of the
   paper's claims with a one-sided t-test over seeds and whether it holds here, alone and after a
-  Holm correction over all the claims (they are tested together, so one in twenty false passes at
-  alpha = 0.05 is not what a reader should expect of the table).
+  Holm correction over all the claims (seven tests at alpha = 0.05 pass a false claim more often
+  than one time in twenty).
 """
 
 from __future__ import annotations
@@ -430,8 +430,8 @@ def results_md(
     for c in tested:
         p = "n/a (fewer than 2 seeds)" if math.isnan(c["p"]) else f"{c['p']:.3g}"
         p_holm = "n/a" if math.isnan(c["p_holm"]) else f"{c['p_holm']:.3g}"
-        yes = {True: "yes", False: "no"}
-        lines.append(f"| {c['claim']} | {c['test']} | {p} | {yes[c['holds']]} | {p_holm} | {yes[c['holds_holm']]} |")
+        holds, holds_holm = ("yes" if c[k] else "no" for k in ("holds", "holds_holm"))
+        lines.append(f"| {c['claim']} | {c['test']} | {p} | {holds} | {p_holm} | {holds_holm} |")
     lines += [
         "",
         "Figures: `fig4_captures.png`, `fig5_capture_share.png`, `fig6_loci.png`, `learning_curves.png`.",
