@@ -56,3 +56,44 @@ def check_compatible(
         if keys:
             detail = ", ".join(f"{section}.{k}: checkpoint {old.get(k)!r} vs run {new.get(k)!r}" for k in keys)
             raise CheckpointError(f"{path}: checkpoint is from another {section} ({detail})")
+
+
+# Seeds trained together (`experiment.seeds`) stack every network's weights member-major along dim 0;
+# each seed's checkpoint holds its own slice, exactly as a run of that seed alone writes it.
+
+
+def member(state: dict[str, Any], m: int, members: int) -> dict[str, Any]:
+    """Member `m`'s slice of a stacked state dict (every tensor [members * k, ...])."""
+    out = {}
+    for key, t in state.items():
+        k = t.shape[0] // members
+        out[key] = t[m * k : (m + 1) * k].clone()
+    return out
+
+
+def stack_members(states: list[dict[str, Any]]) -> dict[str, Any]:
+    """The stacked state dict of members' slices, in order: inverse of `member`."""
+    return {key: torch.cat([s[key] for s in states]) for key in states[0]}
+
+
+def member_optimizer(state: dict[str, Any], m: int, members: int) -> dict[str, Any]:
+    """Member `m`'s slice of a stacked optimizer state (Adam moments sliced; step counts are shared)."""
+    return {
+        "state": {
+            i: {k: v if v.dim() == 0 else member({k: v}, m, members)[k] for k, v in s.items()}
+            for i, s in state["state"].items()
+        },
+        "param_groups": state["param_groups"],
+    }
+
+
+def stack_optimizers(states: list[dict[str, Any]]) -> dict[str, Any]:
+    """The stacked optimizer state of members' slices: inverse of `member_optimizer`."""
+    first = states[0]["state"]
+    return {
+        "state": {
+            i: {k: v if v.dim() == 0 else torch.cat([st["state"][i][k] for st in states]) for k, v in s.items()}
+            for i, s in first.items()
+        },
+        "param_groups": states[0]["param_groups"],
+    }

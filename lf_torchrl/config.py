@@ -41,6 +41,7 @@ class AlgoConfig:
     noise_std: float = 0.1  # Gaussian exploration noise on the tanh force
     gumbel_tau: float = 1.0  # temperature of the command head's Gumbel-softmax
     share_follower_params: bool = False
+    precision: str = "fp32"  # fp32 | bf16: autocast of the update's matmuls (weights, Adam, targets, losses stay fp32)
 
 
 @dataclass
@@ -55,6 +56,7 @@ class ExperimentConfig:
     eval_games: int = 200  # games (one episode each) of that evaluation
     checkpoint_every_episodes: int = 5_000
     save_buffer: bool = False  # put the replay buffer in checkpoints (needed for bit-exact resume)
+    seeds: int = 1  # seeds seed .. seed + seeds - 1 trained together in one process, each into its own run dir
     stop_after_batches: int = 0  # stop early after this many batches of this process (0: never); tests preemption
 
 

@@ -48,11 +48,33 @@ def capture_stats(
     followers' (each follower's too), and the share of follower-steps that see the prey. With
     `record` > 0 the first `record` games' first episode is kept as trajectories for loci plots.
     """
+    counts, seen, paths = _play(policy, env, seed, episodes, record)
+    out = _summarize(counts, seen, env.cfg.max_steps)
+    if record:
+        out["trajectories"] = _stack_paths(paths)
+    return out
+
+
+@torch.no_grad()
+def block_capture_stats(
+    policy: TensorDictModuleBase, env: LeaderFollowerEnv, seed: int, episodes: int = 1
+) -> list[dict]:
+    """`capture_stats` of each block of games of a multi-seed env (one block per seed), in block order."""
+    counts, seen, _ = _play(policy, env, seed, episodes, 0)
+    G = env.games_per_group
+    return [
+        _summarize(counts[:, g * G : (g + 1) * G], seen[g * G : (g + 1) * G], env.cfg.max_steps)
+        for g in range(env.groups)
+    ]
+
+
+def _play(policy, env: LeaderFollowerEnv, seed: int, episodes: int, record: int):
+    """Greedy episodes: captures [episodes, B, 1 + n] (leader, followers), steps seeing the prey [B, n], paths."""
     env.set_seed(seed)
     td = env.reset()
     B, n, T = env.batch_size[0], env.n_followers, env.cfg.max_steps
-    per_episode = torch.zeros(episodes, B, 1 + n, device=env.device)  # captures by leader, followers
-    seen = torch.zeros(n, device=env.device)
+    per_episode = torch.zeros(episodes, B, 1 + n, device=env.device)
+    seen = torch.zeros(B, n, device=env.device)
     paths = []
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         for e in range(episodes):
@@ -62,29 +84,31 @@ def capture_stats(
                 td = env.step(policy(td))["next"]
                 per_episode[e, :, :1] += td["leader", "captured"][..., 0]
                 per_episode[e, :, 1:] += td["followers", "captured"][..., 0]
-                seen += td["followers", "sees_prey"][..., 0].float().mean(0)
+                seen += td["followers", "sees_prey"][..., 0]
             td = env.reset()
-    counts = per_episode.flatten(0, 1).cpu()  # [episodes * B, 1 + n]
+    return per_episode.cpu(), seen.cpu(), paths
+
+
+def _summarize(per_episode: torch.Tensor, seen: torch.Tensor, T: int) -> dict:
+    counts = per_episode.flatten(0, 1)  # [episodes * B, 1 + n]
     total = counts.sum(-1)
-    out = {
+    episodes = per_episode.shape[0]
+    sees = seen.mean(0) / (episodes * T)  # [n]: share of steps each follower sees the prey
+    spread = counts.shape[0] > 1
+    return {
         "episodes": counts.shape[0],
         "steps": counts.shape[0] * T,
         "captures": int(total.sum()),
         "captures_per_episode": total.mean().item(),
-        "captures_per_episode_std": total.std().item() if counts.shape[0] > 1 else 0.0,
-        "captures_per_episode_ci95": 1.96 * total.std().item() / math.sqrt(counts.shape[0])
-        if counts.shape[0] > 1
-        else 0.0,
+        "captures_per_episode_std": total.std().item() if spread else 0.0,
+        "captures_per_episode_ci95": 1.96 * total.std().item() / math.sqrt(counts.shape[0]) if spread else 0.0,
         "leader_captures_per_episode": counts[:, 0].mean().item(),
         "follower_captures_per_episode": counts[:, 1:].sum(-1).mean().item(),
         "each_follower_captures_per_episode": counts[:, 1:].mean(0).tolist(),
         "leader_share": (counts[:, 0].sum() / total.sum().clamp_min(1)).item(),
-        "follower_sees_prey": seen.mean().item() / (episodes * T),
-        "each_follower_sees_prey": (seen / (episodes * T)).tolist(),
+        "follower_sees_prey": sees.mean().item(),
+        "each_follower_sees_prey": sees.tolist(),
     }
-    if record:
-        out["trajectories"] = _stack_paths(paths)
-    return out
 
 
 def _snapshot(td: TensorDictBase, games: int) -> dict:

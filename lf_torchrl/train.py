@@ -4,10 +4,16 @@
     lf-train reward=case2 seed=3 experiment=smoke       # seconds
     lf-train -m reward=case1,case2,case3,noncom seed='range(10)'   # the paper's grid
     lf-train resume=outputs/runs/<run dir>              # continue a stopped run
+    lf-train -m reward=case1,case2,case3,noncom experiment.seeds=10   # the grid in four processes
 
 The loop reads like the algorithm: collect a batch with the exploring policy, put it in the replay
 buffer, then run every update that is due (one per `algo.frames_per_update` transitions once
 `algo.learning_starts` are in), soft-updating the targets after each.
+
+`experiment.seeds` = S trains seeds seed .. seed + S - 1 in one process (a population): one env of S
+blocks of games, S replay buffers, and every network stacked over the seeds, so an update is the same
+few batched matmuls for all of them. Each seed keeps its own generators, buffer, weights, optimizer
+state, metrics, checkpoint and run dir, and gets the numbers it would get trained alone.
 """
 
 from __future__ import annotations
@@ -16,9 +22,10 @@ import copy
 import csv
 import json
 import random
+import statistics
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -34,15 +41,15 @@ from torchrl.objectives import SoftUpdate
 from tqdm import tqdm
 
 from lf_torchrl import checkpoint
-from lf_torchrl.agents.maddpg import MADDPGLoss, clip_grad_norm_per_agent
+from lf_torchrl.agents.maddpg import PRECISIONS, MADDPGLoss, clip_grad_norm_per_agent
 from lf_torchrl.agents.models import Actors, Critics, JointLayout, Policy
 from lf_torchrl.config import CONF_DIR, make_env, register_configs, resolve_defaults, saved_config
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
-from lf_torchrl.evaluate import capture_stats
+from lf_torchrl.evaluate import block_capture_stats
 
 TRAIN_EVAL_SEED = 1_000_003  # the in-training evaluation replays the same games every time
 SHAPING_SECTIONS = ("env", "reward", "curriculum", "algo", "experiment", "seed")  # a resumed run must match these
-PER_PROCESS = ("experiment.stop_after_batches",)  # ... except these, which belong to one process
+PER_PROCESS = ("experiment.stop_after_batches", "experiment.seeds")  # ... except these, which belong to one process
 EVAL_COLUMNS = (
     "captures_per_episode",
     "leader_captures_per_episode",
@@ -53,7 +60,7 @@ EVAL_COLUMNS = (
 
 @dataclass
 class Parts:
-    """Everything a run is built from; `build` makes it from a config."""
+    """Everything a run is built from; `build` makes it from a config. Lists are per seed."""
 
     env: LeaderFollowerEnv
     eval_env: LeaderFollowerEnv
@@ -62,32 +69,61 @@ class Parts:
     actor_opt: torch.optim.Optimizer
     critic_opt: torch.optim.Optimizer
     target_updater: SoftUpdate
-    buffer: TensorDictReplayBuffer
+    buffers: list[TensorDictReplayBuffer]
     stored_keys: list
+    seeds: list[int] = field(default_factory=lambda: [0])
+    generators: list[torch.Generator] = field(default_factory=list)  # exploration, Gumbel, replay sampling
 
 
 def seed_everything(seed: int) -> None:
-    """Python, NumPy and torch generators (the env has its own, seeded from the config too)."""
+    """Python, NumPy and torch generators (the env and the learner have their own, seeded from the config too)."""
     random.seed(seed)
     np.random.seed(seed)
     torch.manual_seed(seed)
 
 
-def build(cfg: DictConfig) -> Parts:
-    """Env, models, loss, optimizers, target updater and replay buffer for `cfg`."""
+def population(cfg: DictConfig) -> list[int]:
+    """The seeds this process trains: seed .. seed + experiment.seeds - 1."""
+    S = cfg.experiment.seeds
+    if not isinstance(S, int) or S < 1:
+        raise ValueError(f"experiment.seeds={S!r} is not allowed: an integer >= 1 (seeds trained in one process)")
+    return list(range(cfg.seed, cfg.seed + S))
+
+
+def seed_config(cfg: DictConfig, seed: int) -> DictConfig:
+    """The config of one seed of a population, as a run of that seed alone would have it."""
+    one = cfg.copy()
+    one.seed, one.experiment.seeds = seed, 1
+    return one
+
+
+def build(cfg: DictConfig, seeds: list[int] | None = None) -> Parts:
+    """Env, models, loss, optimizers, target updater and replay buffers for `seeds` (default: `population(cfg)`)."""
     if cfg.threads > 0:
         torch.set_num_threads(cfg.threads)
-    seed_everything(cfg.seed)
-    env = make_env(cfg)
+    seeds = population(cfg) if seeds is None else seeds
+    if cfg.algo.precision not in PRECISIONS:
+        raise ValueError(f"algo.precision={cfg.algo.precision!r} is not allowed: one of {PRECISIONS}")
+    seed_everything(seeds[0])
+    env = make_env(cfg, seed=seeds)
     eval_env = LeaderFollowerEnv(
-        cfg.env, cfg.reward, 0, num_envs=cfg.experiment.eval_games, device=cfg.device, seed=TRAIN_EVAL_SEED
+        cfg.env,
+        cfg.reward,
+        0,
+        num_envs=cfg.experiment.eval_games,
+        device=cfg.device,
+        seed=[TRAIN_EVAL_SEED] * len(seeds),
     )
-    algo = cfg.algo
+    algo, M = cfg.algo, len(seeds)
+    # Per seed: weights from a CPU generator seeded with it, then a generator on the env's device, seeded
+    # from that one, for everything random in learning: so a seed's numbers do not depend on its peers.
+    init = [torch.Generator().manual_seed(s) for s in seeds]
     layout = JointLayout.of(env)
     hidden = tuple(algo.hidden)
-    actors = Actors(layout, hidden, algo.share_follower_params).to(env.device)
-    critics = Critics(layout, hidden, algo.centralised, algo.share_follower_params).to(env.device)
-    policy = Policy(actors, env.commands, algo.noise_std, algo.gumbel_tau)
+    actors = Actors(layout, hidden, algo.share_follower_params, M, init).to(env.device)
+    critics = Critics(layout, hidden, algo.centralised, algo.share_follower_params, M, init).to(env.device)
+    gens = [torch.Generator(device=env.device).manual_seed(int(torch.randint(2**62, (), generator=g))) for g in init]
+    policy = Policy(actors, env.commands, algo.noise_std, algo.gumbel_tau, gens)
     loss = MADDPGLoss(
         actors,
         critics,
@@ -95,18 +131,57 @@ def build(cfg: DictConfig) -> Parts:
         gamma=algo.gamma,
         actor_reg=algo.actor_reg,
         gumbel_tau=algo.gumbel_tau,
+        precision=algo.precision,
+        generators=gens,
     )
     actor_opt = torch.optim.Adam(loss.actor_parameters(), lr=algo.lr_actor, fused=True)
     critic_opt = torch.optim.Adam(loss.critic_parameters(), lr=algo.lr_critic, fused=True)
-    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(algo.buffer_size, device=env.device))
+    buffers = [
+        TensorDictReplayBuffer(storage=LazyTensorStorage(algo.buffer_size, device=env.device), generator=g)
+        for g in gens
+    ]
+    target_updater = SoftUpdate(loss, tau=algo.tau)
+    return Parts(
+        env, eval_env, policy, loss, actor_opt, critic_opt, target_updater, buffers, stored_keys(env), seeds, gens
+    )
+
+
+def stored_keys(env: LeaderFollowerEnv) -> list:
+    """What a transition keeps in the replay buffer: observations, actions, next observations, rewards."""
     obs = [(g, "observation") for g in ("leader", "followers")]
-    stored = [*obs, *env.action_keys, *(("next", *k) for k in obs), *(("next", *k) for k in env.reward_keys)]
-    stored.append(("next", "terminated"))
-    return Parts(env, eval_env, policy, loss, actor_opt, critic_opt, SoftUpdate(loss, tau=algo.tau), buffer, stored)
+    keys = [*obs, *env.action_keys, *(("next", *k) for k in obs), *(("next", *k) for k in env.reward_keys)]
+    return [*keys, ("next", "terminated")]
+
+
+def check_memory(cfg: DictConfig) -> int:
+    """Bytes the population's replay buffers will take; refuses, before any work, a population that cannot fit."""
+    env = make_env(cfg, num_envs=1)
+    one = env.rand_step(env.reset()).select(*stored_keys(env))  # one transition, as the buffer stores it
+    per_seed = sum(t.element_size() * t.numel() for t in one.values(True, True)) * cfg.algo.buffer_size
+    need = per_seed * cfg.experiment.seeds
+    free = _free_memory(env.device)
+    if free is not None and need > 0.9 * free:
+        raise MemoryError(
+            f"experiment.seeds={cfg.experiment.seeds}: the replay buffers need {need / 2**30:.1f} GiB "
+            f"({per_seed / 2**30:.2f} GiB a seed at algo.buffer_size={cfg.algo.buffer_size}) and {env.device} "
+            f"has {free / 2**30:.1f} GiB free: lower experiment.seeds or algo.buffer_size"
+        )
+    return need
+
+
+def _free_memory(device: torch.device) -> int | None:
+    """Bytes free on `device` (the CPU: MemAvailable of /proc/meminfo), or None where it cannot be told."""
+    if device.type == "cuda":
+        return torch.cuda.mem_get_info(device)[0]
+    meminfo = Path("/proc/meminfo")
+    for line in meminfo.read_text().splitlines() if meminfo.is_file() else []:
+        if line.startswith("MemAvailable:"):
+            return int(line.split()[1]) * 1024
+    return None
 
 
 def update(parts: Parts, sample: TensorDictBase, grad_clip: float, per_tensor: bool = False) -> TensorDictBase:
-    """One MADDPG update of every agent's critic and actor, then the soft target update."""
+    """One MADDPG update of every agent's critic and actor (of every seed), then the soft target update."""
     losses = parts.loss(sample)
     parts.actor_opt.zero_grad(set_to_none=True)
     parts.critic_opt.zero_grad(set_to_none=True)
@@ -120,9 +195,15 @@ def update(parts: Parts, sample: TensorDictBase, grad_clip: float, per_tensor: b
     return losses
 
 
+def sample_updates(buffers: list[TensorDictReplayBuffer], updates: int, batch_size: int) -> TensorDictBase:
+    """`updates` batches for every seed, each seed's from its own buffer: [updates, seeds, batch_size]."""
+    drawn = [b.sample(updates * batch_size).reshape(updates, batch_size) for b in buffers]
+    return drawn[0].unsqueeze(1) if len(drawn) == 1 else torch.stack(drawn, 1)
+
+
 @dataclass
 class Progress:
-    frames: int = 0
+    frames: int = 0  # per seed
     updates: int = 0  # updates run
     skipped_updates: int = 0  # updates due while a resumed run refilled an unsaved buffer
     batches: int = 0
@@ -144,41 +225,56 @@ def _set_rng_state(state: dict[str, Any]) -> None:
         torch.cuda.set_rng_state_all(state["cuda"])
 
 
-def save_checkpoint(path: Path, cfg: DictConfig, parts: Parts, progress: Progress, rows: list[dict]) -> None:
-    payload = {
-        "config": OmegaConf.to_container(cfg, resolve=True),
-        "progress": vars(progress),
-        "loss": parts.loss.state_dict(),
-        "actor_opt": parts.actor_opt.state_dict(),
-        "critic_opt": parts.critic_opt.state_dict(),
-        "env": parts.env.game_state(),
-        "rng": _rng_state(),
-        "metrics": rows,
-    }
-    if cfg.experiment.save_buffer:
-        payload["buffer"] = parts.buffer.state_dict()
-    checkpoint.save(path, payload)
+def save_checkpoints(
+    paths: list[Path], cfg: DictConfig, parts: Parts, progress: Progress, rows: list[list[dict]]
+) -> None:
+    """One checkpoint per seed, each exactly what a run of that seed alone would write."""
+    M = len(parts.seeds)
+    loss, actor_opt, critic_opt = parts.loss.state_dict(), parts.actor_opt.state_dict(), parts.critic_opt.state_dict()
+    for m, (path, seed) in enumerate(zip(paths, parts.seeds, strict=True)):
+        payload = {
+            "config": OmegaConf.to_container(seed_config(cfg, seed), resolve=True),
+            "progress": vars(progress),
+            "loss": checkpoint.member(loss, m, M),
+            "actor_opt": checkpoint.member_optimizer(actor_opt, m, M),
+            "critic_opt": checkpoint.member_optimizer(critic_opt, m, M),
+            "env": parts.env.game_state(m),
+            "rng": {**_rng_state(), "learner": parts.generators[m].get_state()},
+            "metrics": rows[m],
+        }
+        if cfg.experiment.save_buffer:
+            payload["buffer"] = parts.buffers[m].state_dict()
+        checkpoint.save(path, payload)
 
 
-def restore(path: Path, payload: dict, cfg: DictConfig, parts: Parts) -> tuple[Progress, list[dict]]:
-    """Load a checkpoint into freshly built parts; refuse one from another game or algorithm."""
-    current = OmegaConf.to_container(cfg, resolve=True)
-    checkpoint.check_compatible(path, payload["config"], current, SHAPING_SECTIONS, PER_PROCESS)
+def restore(
+    paths: list[Path], payloads: list[dict], cfg: DictConfig, parts: Parts
+) -> tuple[Progress, list[list[dict]]]:
+    """Load each seed's checkpoint into freshly built parts; refuse one from another game or algorithm."""
+    for path, payload, seed in zip(paths, payloads, parts.seeds, strict=True):
+        current = OmegaConf.to_container(seed_config(cfg, seed), resolve=True)
+        checkpoint.check_compatible(path, payload["config"], current, SHAPING_SECTIONS, PER_PROCESS)
+        if "learner" not in payload["rng"]:
+            raise checkpoint.CheckpointError(
+                f"{path}: written by an older lf-torchrl (no learner generator); start afresh"
+            )
     try:
-        parts.loss.load_state_dict(payload["loss"])
-        parts.actor_opt.load_state_dict(payload["actor_opt"])
-        parts.critic_opt.load_state_dict(payload["critic_opt"])
+        parts.loss.load_state_dict(checkpoint.stack_members([p["loss"] for p in payloads]))
+        parts.actor_opt.load_state_dict(checkpoint.stack_optimizers([p["actor_opt"] for p in payloads]))
+        parts.critic_opt.load_state_dict(checkpoint.stack_optimizers([p["critic_opt"] for p in payloads]))
     except (RuntimeError, KeyError, ValueError) as err:
-        raise checkpoint.CheckpointError(f"{path}: weights do not fit this run's models ({err})") from None
-    if "buffer" in payload:
-        parts.buffer.load_state_dict(_to_device(payload["buffer"], parts.env.device))
-    else:
-        print(
-            f"[lf-train] {path} has no replay buffer (experiment.save_buffer=false): refilling "
-            f"{cfg.algo.learning_starts} transitions before updates resume; the run will not be bit-identical",
-            file=sys.stderr,
-        )
-    return Progress(**payload["progress"]), list(payload["metrics"])
+        raise checkpoint.CheckpointError(f"{paths[0]}: weights do not fit this run's models ({err})") from None
+    for path, payload, buffer, gen in zip(paths, payloads, parts.buffers, parts.generators, strict=True):
+        if "buffer" in payload:
+            buffer.load_state_dict(_to_device(payload["buffer"], parts.env.device))
+        else:
+            print(
+                f"[lf-train] {path} has no replay buffer (experiment.save_buffer=false): refilling "
+                f"{cfg.algo.learning_starts} transitions before updates resume; the run will not be bit-identical",
+                file=sys.stderr,
+            )
+        buffer.set_rng(gen)  # loading a buffer installs a generator of its own; the seed's learner one is shared
+    return Progress(**payloads[0]["progress"]), [list(p["metrics"]) for p in payloads]
 
 
 def _to_device(state: Any, device: torch.device) -> Any:
@@ -240,18 +336,29 @@ def _torchrl_logger(cfg: DictConfig, run_dir: Path):
         raise ImportError(f"logger={backend} needs its package: pip install -e '.[{backend}]' ({err})") from None
 
 
-def train(cfg: DictConfig, run_dir: Path, resume_from: dict | None = None) -> dict | None:
-    """Run (or continue) training into `run_dir`; returns the summary, or None if stopped early."""
+def train(
+    cfg: DictConfig, run_dirs: list[Path], seeds: list[int], resume_from: list[dict] | None = None
+) -> list[dict] | None:
+    """Train (or continue) `seeds` together, seed i into `run_dirs[i]`; their summaries, or None if stopped early."""
     resolve_defaults(cfg)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    logger = _torchrl_logger(cfg, run_dir)  # first: a bad logger setting fails before any work
-    parts = build(cfg)
-    exp, algo = cfg.experiment, cfg.algo
-    ckpt_path = run_dir / checkpoint.CHECKPOINT
-    progress, rows = Progress(), []
+    if cfg.algo.precision not in PRECISIONS:
+        raise ValueError(f"algo.precision={cfg.algo.precision!r} is not allowed: one of {PRECISIONS}")
+    for run_dir in run_dirs:
+        run_dir.mkdir(parents=True, exist_ok=True)
+    loggers = [_torchrl_logger(cfg, d) for d in run_dirs]  # first: a bad logger setting fails before any work
+    pop_cfg = cfg.copy()
+    pop_cfg.experiment.seeds = len(seeds)
+    need = check_memory(pop_cfg)
+    if len(seeds) > 1:
+        print(f"[lf-train] seeds {seeds} in one process: replay buffers {need / 2**30:.1f} GiB", file=sys.stderr)
+    parts = build(cfg, seeds)
+    exp, algo, M = cfg.experiment, cfg.algo, len(seeds)
+    ckpt_paths = [d / checkpoint.CHECKPOINT for d in run_dirs]
+    progress, rows = Progress(), [[] for _ in seeds]
     if resume_from is not None:
-        progress, rows = restore(ckpt_path, resume_from, cfg, parts)
-    (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))  # only once the run is accepted
+        progress, rows = restore(ckpt_paths, resume_from, cfg, parts)
+    for run_dir, seed in zip(run_dirs, seeds, strict=True):  # only once the run is accepted
+        (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(seed_config(cfg, seed), resolve=True))
     max_steps = parts.env.cfg.max_steps
     total_frames = exp.episodes * max_steps
     frames_per_batch = exp.num_envs * exp.steps_per_batch
@@ -263,17 +370,19 @@ def train(cfg: DictConfig, run_dir: Path, resume_from: dict | None = None) -> di
     collector = Collector(
         parts.env,
         parts.policy,
-        frames_per_batch=frames_per_batch,
-        total_frames=total_frames - progress.frames,
+        frames_per_batch=frames_per_batch * M,
+        total_frames=(total_frames - progress.frames) * M,
         device=cfg.device,
         track_traj_ids=False,
         auto_register_policy_transforms=False,
     )
     if resume_from is not None:
-        parts.env.load_game_state(resume_from["env"])
+        parts.env.load_game_state([p["env"] for p in resume_from])
         collector._carrier = parts.env.observe()  # TorchRL's collector cannot restore its carrier (the live obs)
-        _set_rng_state(resume_from["rng"])
-    metrics = MetricsCSV(run_dir / "metrics.csv", rows)
+        _set_rng_state(resume_from[0]["rng"])
+        for gen, payload in zip(parts.generators, resume_from, strict=True):  # after the collector's trial call
+            gen.set_state(payload["rng"]["learner"])
+    metrics = [MetricsCSV(d / "metrics.csv", r) for d, r in zip(run_dirs, rows, strict=True)]
 
     eval_every, ckpt_every = exp.eval_every_episodes, max(exp.checkpoint_every_episodes, 1)
     bar = tqdm(total=exp.episodes, initial=progress.frames // max_steps, unit="ep", file=sys.stderr, dynamic_ncols=True)
@@ -282,61 +391,74 @@ def train(cfg: DictConfig, run_dir: Path, resume_from: dict | None = None) -> di
     tick = time.perf_counter()
     for batches_here, batch in enumerate(collector, start=1):
         timers["collect"] += time.perf_counter() - tick
-        parts.buffer.extend(batch.select(*parts.stored_keys).reshape(-1))
+        blocks = batch.select(*parts.stored_keys).reshape(M, -1)  # seed m's games are block m
+        for buffer, block in zip(parts.buffers, blocks.unbind(0), strict=True):
+            buffer.extend(block)
         before = progress.frames // max_steps
-        progress.frames += batch.numel()
+        progress.frames += frames_per_batch
         progress.batches += 1
         episodes = progress.frames // max_steps
 
         tick = time.perf_counter()
         target = max(0, (progress.frames - algo.learning_starts) // algo.frames_per_update)
         due = target - progress.updates - progress.skipped_updates
-        if due > 0 and len(parts.buffer) < algo.learning_starts:  # resumed without a buffer: refill first
+        if due > 0 and len(parts.buffers[0]) < algo.learning_starts:  # resumed without a buffer: refill first
             progress.skipped_updates += due
             due = 0
         losses = None
         if due > 0:
-            # Every update due now draws from the same buffer, so one sampling call serves them all.
-            samples = parts.buffer.sample(due * algo.batch_size).reshape(due, algo.batch_size)
-            for sample in samples.unbind(0):
+            # Every update due now draws from the same buffers, so one sampling call per seed serves them all.
+            for sample in sample_updates(parts.buffers, due, algo.batch_size).unbind(0):
                 losses = update(parts, sample, algo.grad_clip, algo.grad_clip_per_tensor)
             progress.updates += due
         timers["update"] += time.perf_counter() - tick
 
-        captured = batch["next", "leader", "captured"].sum() + batch["next", "followers", "captured"].sum()
+        captured = batch["next", "leader", "captured"].reshape(M, -1).sum(1) + batch[
+            "next", "followers", "captured"
+        ].reshape(M, -1).sum(1)
         progress.wall_s = time.perf_counter() - start
-        row = {
+        common = {
             "batch": progress.batches,
             "episodes": episodes,
             "frames": progress.frames,
             "updates": progress.updates,
             "wall_s": round(progress.wall_s, 3),
-            "frames_per_s": round(progress.frames / max(progress.wall_s, 1e-9), 1),
-            "train_captures_per_episode": captured.item() / (batch.numel() / max_steps),
+            "frames_per_s": round(progress.frames * M / max(progress.wall_s, 1e-9), 1),
             "in_curriculum": episodes <= cfg.curriculum.episodes,
         }
+        per_seed = [
+            {**common, "train_captures_per_episode": c / (frames_per_batch / max_steps)} for c in captured.tolist()
+        ]
         if losses is not None:
-            row["loss_critic"] = losses["loss_critic"].item()
-            row["loss_actor"] = losses["loss_actor"].item()
-            row["q_mean"] = losses["q_mean"].item()
+            A = parts.loss.layout.n_agents
+            for key, values in (
+                ("loss_critic", losses["critic_loss_per_agent"].detach().view(M, A).sum(1)),
+                ("loss_actor", losses["actor_loss_per_agent"].detach().view(M, A).sum(1)),
+                ("q_mean", losses["q_mean_per_member"]),
+            ):
+                for row, v in zip(per_seed, values.tolist(), strict=True):
+                    row[key] = v
         if eval_every and (episodes // eval_every > before // eval_every or episodes >= exp.episodes):
-            stats = capture_stats(parts.policy, parts.eval_env, TRAIN_EVAL_SEED)
-            row.update({f"eval_{k}": stats[k] for k in EVAL_COLUMNS})
-        metrics.append(row)
-        if logger is not None:
-            for key, value in row.items():
-                logger.log_scalar(key, float(value), step=progress.frames)
+            for row, stats in zip(
+                per_seed, block_capture_stats(parts.policy, parts.eval_env, TRAIN_EVAL_SEED), strict=True
+            ):
+                row.update({f"eval_{k}": stats[k] for k in EVAL_COLUMNS})
+        for m, row in enumerate(per_seed):
+            metrics[m].append(row)
+            if loggers[m] is not None:
+                for key, value in row.items():
+                    loggers[m].log_scalar(key, float(value), step=progress.frames)
         bar.update(episodes - before)
         bar.set_postfix(
-            cap_ep=f"{row['train_captures_per_episode']:.2f}",
-            Lq=f"{row.get('loss_critic', float('nan')):.3f}",
-            fps=f"{row['frames_per_s']:.0f}",
+            cap_ep=f"{statistics.fmean(r['train_captures_per_episode'] for r in per_seed):.2f}",
+            Lq=f"{per_seed[0].get('loss_critic', float('nan')):.3f}",
+            fps=f"{common['frames_per_s']:.0f}",
             refresh=False,
         )
 
         stopping = exp.stop_after_batches and batches_here >= exp.stop_after_batches and episodes < exp.episodes
         if episodes // ckpt_every > before // ckpt_every or episodes >= exp.episodes or stopping:
-            save_checkpoint(ckpt_path, cfg, parts, progress, metrics.rows)
+            save_checkpoints(ckpt_paths, cfg, parts, progress, [m.rows for m in metrics])
         if stopping:
             bar.close()
             collector.shutdown()
@@ -345,25 +467,58 @@ def train(cfg: DictConfig, run_dir: Path, resume_from: dict | None = None) -> di
     bar.close()
     collector.shutdown()
 
-    final = capture_stats(parts.policy, parts.eval_env, TRAIN_EVAL_SEED, episodes=1)
-    summary = {
-        "episodes": progress.frames // max_steps,
-        "frames": progress.frames,
-        "updates": progress.updates,
-        "wall_s": round(progress.wall_s, 2),
-        "time_split_s_this_process": {k: round(v, 2) for k, v in timers.items()},
-        "final_eval": final,
-        "reward": cfg.reward.name,
-        "algo": cfg.algo.name,
-        "seed": cfg.seed,
-    }
-    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    return summary
+    finals = block_capture_stats(parts.policy, parts.eval_env, TRAIN_EVAL_SEED, episodes=1)
+    summaries = []
+    for run_dir, seed, final in zip(run_dirs, seeds, finals, strict=True):
+        summary = {
+            "episodes": progress.frames // max_steps,
+            "frames": progress.frames,
+            "updates": progress.updates,
+            "wall_s": round(progress.wall_s, 2),
+            "time_split_s_this_process": {k: round(v, 2) for k, v in timers.items()},
+            "final_eval": final,
+            "reward": cfg.reward.name,
+            "algo": cfg.algo.name,
+            "precision": cfg.algo.precision,
+            "seed": seed,
+            "trained_with_seeds": seeds,  # wall_s is the whole population's
+        }
+        (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        summaries.append(summary)
+    return summaries
 
 
-def run(cfg: DictConfig, run_dir: Path) -> dict | None:
+def seed_dirs(run_dir: Path, cfg: DictConfig) -> list[Path]:
+    """Run dir of each seed of the population: siblings named like the job's with its seed swapped
+    (`case1_maddpg_seed0` -> `case1_maddpg_seed1`), or `seed<s>/` inside it if its name has no seed."""
+    seeds = population(cfg)
+    if len(seeds) == 1:
+        return [run_dir]
+    suffix = f"seed{cfg.seed}"
+    if run_dir.name.endswith(suffix):
+        stem = run_dir.name[: -len(suffix)]
+        return [run_dir.parent / f"{stem}seed{s}" for s in seeds]
+    return [run_dir / f"seed{s}" for s in seeds]
+
+
+def _finished(run_dir: Path, cfg: DictConfig) -> dict:
+    """The summary of a finished run of this very config; refuses one of another config (a sweep over
+    other keys must not skip into it)."""
+    finished = resolve_defaults(saved_config(OmegaConf.to_container(OmegaConf.load(run_dir / "config.yaml"))))
+    current = OmegaConf.to_container(resolve_defaults(cfg.copy()), resolve=True)
+    checkpoint.check_compatible(
+        run_dir / "config.yaml", OmegaConf.to_container(finished, resolve=True), current, SHAPING_SECTIONS, PER_PROCESS
+    )
+    print(f"[lf-train] {run_dir} is finished; skipping", file=sys.stderr)
+    return json.loads((run_dir / "summary.json").read_text())
+
+
+def run(cfg: DictConfig, run_dir: Path) -> dict | list[dict | None] | None:
     """Honour `resume`: None starts fresh, "auto" skips a finished run or continues an interrupted one,
-    a path continues that run dir with the config stored in it."""
+    a path continues that run dir with the config stored in it.
+
+    Returns the run's summary (None if it stopped early); with `experiment.seeds` > 1, one per seed.
+    """
     if cfg.resume not in (None, "auto"):
         run_dir = Path(cfg.resume)
         if (run_dir / "summary.json").is_file():
@@ -373,28 +528,34 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | None:
         saved = saved_config(payload["config"])
         saved.resume = None
         saved.experiment.stop_after_batches = cfg.experiment.stop_after_batches
-        return train(saved, run_dir, resume_from=payload)
-    if (run_dir / "summary.json").is_file() and cfg.resume == "auto":
-        # Skip only a finished run of this very config: a sweep over other keys must not skip into it.
-        finished = resolve_defaults(saved_config(OmegaConf.to_container(OmegaConf.load(run_dir / "config.yaml"))))
-        current = OmegaConf.to_container(resolve_defaults(cfg.copy()), resolve=True)
-        checkpoint.check_compatible(
-            run_dir / "config.yaml",
-            OmegaConf.to_container(finished, resolve=True),
-            current,
-            SHAPING_SECTIONS,
-            PER_PROCESS,
-        )
-        print(f"[lf-train] {run_dir} is finished; skipping", file=sys.stderr)
-        return json.loads((run_dir / "summary.json").read_text())
-    ckpt = run_dir / checkpoint.CHECKPOINT
-    if ckpt.is_file():
-        if cfg.resume != "auto":
+        out = train(saved, [run_dir], [saved.seed], resume_from=[payload])
+        return None if out is None else out[0]
+    seeds, dirs = population(cfg), seed_dirs(run_dir, cfg)
+    results: dict[int, dict | None] = {}
+    groups: dict[int, list[tuple[int, Path, dict | None]]] = {}  # seeds at the same progress train together
+    for seed, d in zip(seeds, dirs, strict=True):
+        if (d / "summary.json").is_file() and cfg.resume == "auto":
+            results[seed] = _finished(d, seed_config(cfg, seed))
+            continue
+        ckpt = d / checkpoint.CHECKPOINT
+        if ckpt.is_file() and cfg.resume != "auto":
             raise checkpoint.CheckpointError(
                 f"{ckpt} exists: pass resume=auto to continue it, or choose another hydra.run.dir"
             )
-        return train(cfg, run_dir, resume_from=checkpoint.load(ckpt))
-    return train(cfg, run_dir)
+        payload = checkpoint.load(ckpt) if ckpt.is_file() else None
+        groups.setdefault(payload["progress"]["frames"] if payload else 0, []).append((seed, d, payload))
+    for members in groups.values():
+        payloads = [p for _, _, p in members]
+        out = train(
+            cfg.copy(),
+            [d for _, d, _ in members],
+            [s for s, _, _ in members],
+            resume_from=payloads if payloads[0] is not None else None,
+        )
+        for i, (seed, _, _) in enumerate(members):
+            results[seed] = None if out is None else out[i]
+    ordered = [results[s] for s in seeds]
+    return ordered[0] if len(seeds) == 1 else ordered
 
 
 register_configs()

@@ -105,11 +105,11 @@ def test_critic_target_by_hand() -> None:
 def test_gumbel_straight_through_is_hard_forward_and_soft_backward() -> None:
     _, layout, _, _ = _setup()
     raw = torch.randn(4, B, layout.max_act, requires_grad=True)
-    command = act(raw, layout, "train", 0.0, 1.0)[0][:, 2:]
+    command = act(raw, layout, "train", 0.0, 1.0)[0][:, 2:9]  # [M, B, joint]: the leader's command
     assert torch.equal(command.sum(-1), torch.ones(B)) and set(command.unique().tolist()) == {0.0, 1.0}
     (command * torch.arange(7.0)).sum().backward()
     assert raw.grad[0, :, 2:9].abs().sum() > 0
-    greedy = act(raw.detach(), layout, "greedy", 0.0, 1.0)[0][:, 2:]
+    greedy = act(raw.detach(), layout, "greedy", 0.0, 1.0)[0][:, 2:9]
     assert torch.equal(greedy.argmax(-1), raw[0, :, 2:9].argmax(-1))
 
 

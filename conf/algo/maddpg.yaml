@@ -19,3 +19,4 @@ learning_starts: null  # transitions before the first update; null: batch_size *
 noise_std: 0.1
 gumbel_tau: 1.0
 share_follower_params: false
+precision: fp32  # fp32 | bf16: bf16 autocast for the update's matmuls; fp32 weights, optimizer, targets, losses

@@ -10,4 +10,5 @@ eval_every_episodes: 2500
 eval_games: 200
 checkpoint_every_episodes: 5000
 save_buffer: false
+seeds: 1  # seeds trained together in one process (seed .. seed + seeds - 1), one run dir each
 stop_after_batches: 0

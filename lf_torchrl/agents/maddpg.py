@@ -23,9 +23,18 @@ from torchrl.objectives import LossModule
 
 from lf_torchrl.agents.models import Actors, Critics, JointLayout, act, joint_action, joint_obs, padded_obs
 
+PRECISIONS = ("fp32", "bf16")
+
 
 class MADDPGLoss(LossModule):
-    """Critic and actor losses of every predator from one replay batch; per-agent values in the output."""
+    """Critic and actor losses of every predator from one replay batch; per-agent values in the output.
+
+    With `members` M > 1 (seeds trained together) the batch is [M, B], member m's transitions only, and
+    every member is its own MADDPG: its critics see only its own agents, and since the losses are summed,
+    no member's loss reaches another's weights. `precision="bf16"` runs the networks' matmuls under
+    bf16 autocast; weights, targets and losses stay fp32. `generators` (one per member) draw the
+    Gumbel noise; None uses torch's global generator.
+    """
 
     actor: Actors
     critic: Critics
@@ -43,11 +52,17 @@ class MADDPGLoss(LossModule):
         gamma: float = 0.95,
         actor_reg: float = 1e-3,
         gumbel_tau: float = 1.0,
+        precision: str = "fp32",
+        generators: list[torch.Generator] | None = None,
     ) -> None:
         super().__init__()
+        if precision not in PRECISIONS:
+            raise ValueError(f"algo.precision={precision!r} is not allowed: one of {PRECISIONS}")
         self.layout: JointLayout = actors.layout
+        self.members = actors.members
         self.commands = self.layout.act_dims[0] > self.layout.act_dims[1]
         self.centralised, self.gamma, self.actor_reg, self.gumbel_tau = centralised, gamma, actor_reg, gumbel_tau
+        self.precision, self.generators = precision, generators
         self.convert_to_functional(actors, "actor", create_target_params=True)
         self.convert_to_functional(critics, "critic", create_target_params=True)
         layout = self.layout
@@ -55,10 +70,10 @@ class MADDPGLoss(LossModule):
         own = torch.zeros(layout.n_agents, layout.max_act, dtype=torch.bool)  # outputs each agent really uses
         for a, width in enumerate(layout.act_dims):
             own[a, :width] = True
-        self.register_buffer("own_outputs", own.unsqueeze(1), persistent=False)  # [A, 1, max_act]
+        self.register_buffer("own_outputs", own.unsqueeze(1).repeat(self.members, 1, 1), persistent=False)
 
     def actor_parameters(self) -> list[torch.nn.Parameter]:
-        """The trainable tensors of every actor (ensembles: slot a is agent a's)."""
+        """The trainable tensors of every actor (ensembles: row m * A + a is member m's agent a)."""
         return [p for p in self.actor_params.values(True, True) if p.requires_grad]
 
     def critic_parameters(self) -> list[torch.nn.Parameter]:
@@ -67,54 +82,62 @@ class MADDPGLoss(LossModule):
 
     # ---------------------------------------------------------------- pieces
 
+    def _autocast(self):
+        device = self.action_slots.device.type
+        return torch.autocast(device, dtype=torch.bfloat16, enabled=self.precision == "bf16")
+
     def _rewards(self, td: TensorDictBase) -> torch.Tensor:
-        """r_i per agent: [A, B, 1]."""
+        """r_i per agent: [M, A, B, 1]."""
         leader, followers = td.get(("next", "leader", "reward")), td.get(("next", "followers", "reward"))
-        return torch.cat([leader, followers], 1).transpose(0, 1)
+        return torch.cat([leader, followers], -2).transpose(1, 2)
 
     def _critic_inputs(self, td: TensorDictBase, padded: torch.Tensor) -> torch.Tensor:
-        """What each Q_i observes: the joint observation [B, joint_obs] (MADDPG) or its own [A, B, max_obs]."""
+        """What each Q_i observes: its member's joint observation [M, B, joint_obs] (MADDPG) or its own [M*A, B, D]."""
         return joint_obs(td) if self.centralised else padded
 
     def _critic_actions(self, actions: torch.Tensor) -> torch.Tensor:
-        """Joint actions [A, B, joint_act] as each Q_i takes them: all (MADDPG) or its own slot, left-aligned."""
+        """Joint actions [M, A, B, joint_act] as each Q_i takes them, [M * A, B, .]: all (MADDPG) or its own slot."""
         if self.centralised:
-            return actions
-        own = [actions[a][:, self.action_slots[a, 0]] for a in range(self.layout.n_agents)]
-        return torch.stack([F.pad(o, (0, self.layout.max_act - o.shape[-1])) for o in own])
+            return actions.flatten(0, 1)
+        width = self.layout.max_act
+        own = [actions[:, a][..., self.action_slots[a, 0]] for a in range(self.layout.n_agents)]
+        return torch.stack([F.pad(o, (0, width - o.shape[-1])) for o in own], 1).flatten(0, 1)
 
     # ---------------------------------------------------------------- the losses
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
-        A = self.layout.n_agents
-        obs, next_obs = padded_obs(td, self.layout), padded_obs(td.get("next"), self.layout)
-        buffer_actions = joint_action(td, self.commands).expand(A, -1, -1)  # [A, B, joint_act]
+        if td.batch_dims == 1:  # one member's batch [B]
+            td = td.unsqueeze(0)
+        layout, A, tau, gens = self.layout, self.layout.n_agents, self.gumbel_tau, self.generators
+        obs, next_obs = padded_obs(td, layout), padded_obs(td.get("next"), layout)  # [M * A, B, max_obs]
+        buffer_actions = joint_action(td, self.commands).unsqueeze(1)  # [M, 1, B, joint_act]
 
-        with torch.no_grad():
+        with torch.no_grad(), self._autocast():
             with self.target_actor_params.to_module(self.actor):
-                raw_next = self.actor(next_obs)
-            next_actions = torch.cat(act(raw_next, self.layout, "train", 0.0, self.gumbel_tau), -1)
+                next_actions = act(self.actor(next_obs).float(), layout, "train", 0.0, tau, gens).unsqueeze(1)
             with self.target_critic_params.to_module(self.critic):
                 observed_next = self.critic.observe(self._critic_inputs(td.get("next"), next_obs))
-                q_next = self.critic(observed_next, self._critic_actions(next_actions.expand(A, -1, -1)))
-            terminated = td.get(("next", "terminated")).to(q_next.dtype)  # [B, 1]: always 0 here
-            target = self._rewards(td) + self.gamma * (1.0 - terminated) * q_next
+                q_next = self.critic(observed_next, self._critic_actions(next_actions.expand(-1, A, -1, -1)))
+        q_next = q_next.float().unflatten(0, (-1, A))  # [M, A, B, 1]
+        terminated = td.get(("next", "terminated")).to(q_next.dtype).unsqueeze(1)  # [M, 1, B, 1]: always 0 here
+        target = self._rewards(td) + self.gamma * (1.0 - terminated) * q_next
 
-        with self.critic_params.to_module(self.critic):
-            observed = self.critic.observe(self._critic_inputs(td, obs))
-            q = self.critic(observed, self._critic_actions(buffer_actions))
-        critic_loss = (q - target).pow(2).mean((1, 2))  # [A]
-
-        with self.actor_params.to_module(self.actor):
-            raw = self.actor(obs)
-        fresh = torch.cat(act(raw, self.layout, "train", 0.0, self.gumbel_tau), -1).expand(A, -1, -1)
-        # Agent i's critic gets agent i's fresh action and everyone else's from the buffer; the critic is
-        # frozen here (detached weights and observation term), so this loss trains the actors only.
-        mixed = torch.where(self.action_slots, fresh, buffer_actions)
-        with self.critic_params.detach().to_module(self.critic):
-            q_fresh = self.critic(observed.detach(), self._critic_actions(mixed))
-        reg = (raw.pow(2) * self.own_outputs).sum(-1) / self.own_outputs.sum(-1)  # [A, B]
-        actor_loss = -q_fresh.mean((1, 2)) + self.actor_reg * reg.mean(-1)  # [A]
+        with self._autocast():
+            with self.critic_params.to_module(self.critic):
+                observed = self.critic.observe(self._critic_inputs(td, obs))
+                q = self.critic(observed, self._critic_actions(buffer_actions.expand(-1, A, -1, -1)))
+            with self.actor_params.to_module(self.actor):
+                raw = self.actor(obs).float()  # the heads (tanh, Gumbel) run in fp32
+            fresh = act(raw, layout, "train", 0.0, tau, gens).unsqueeze(1)  # [M, 1, B, joint_act]
+            # Agent i's critic gets agent i's fresh action and everyone else's from the buffer; the critic is
+            # frozen here (detached weights and observation term), so this loss trains the actors only.
+            mixed = torch.where(self.action_slots, fresh, buffer_actions)  # [M, A, B, joint_act]
+            with self.critic_params.detach().to_module(self.critic):
+                q_fresh = self.critic(observed.detach(), self._critic_actions(mixed))
+        q, q_fresh = q.float(), q_fresh.float()
+        critic_loss = (q - target.flatten(0, 1)).pow(2).mean((1, 2))  # [M * A]
+        reg = (raw.pow(2) * self.own_outputs).sum(-1) / self.own_outputs.sum(-1)  # [M * A, B]
+        actor_loss = -q_fresh.mean((1, 2)) + self.actor_reg * reg.mean(-1)  # [M * A]
 
         return TensorDict(
             {
@@ -123,6 +146,7 @@ class MADDPGLoss(LossModule):
                 "critic_loss_per_agent": critic_loss,
                 "actor_loss_per_agent": actor_loss,
                 "q_mean": q.detach().mean(),
+                "q_mean_per_member": q.detach().unflatten(0, (-1, A)).mean((1, 2, 3)),
             },
             batch_size=[],
         )

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import torch
@@ -25,34 +26,56 @@ FORCE = 2  # the force head: (x, y) before tanh
 
 
 class AgentEnsemble(nn.Module):
-    """`n_agents` independent MLPs (ReLU) evaluated together: [A, B, in] -> [A, B, out].
+    """`members` x `n_agents` independent MLPs (ReLU) evaluated together: [M * A, B, in] -> [M * A, B, out].
 
-    `slots[a]` names the parameter set agent a uses, so agents can share one network
-    (followers with `share_follower_params`) while the batch layout stays per agent.
+    A member is one seed's whole team (see `experiment.seeds`); rows are member-major (row m * A + a is
+    agent a of member m). `slots[a]` names the parameter set agent a uses within a member, so agents can
+    share one network (followers with `share_follower_params`) while the batch layout stays per agent.
+    Member m's weights are drawn from `generators[m]` (the global generator when None), in the order a
+    single-member ensemble draws them, so a member equals the one-seed ensemble of its seed.
     """
 
-    def __init__(self, slots: list[int], in_dim: int, out_dim: int, hidden: tuple[int, ...] = (64, 64)) -> None:
+    def __init__(
+        self,
+        slots: list[int],
+        in_dim: int,
+        out_dim: int,
+        hidden: tuple[int, ...] = (64, 64),
+        members: int = 1,
+        generators: list[torch.Generator] | None = None,
+    ) -> None:
         super().__init__()
         n_slots = max(slots) + 1
-        self.register_buffer("slots", torch.tensor(slots), persistent=False)
+        self.members, self.n_slots = members, n_slots
+        self.slots = list(slots)  # a plain list: a buffer would land in the loss's (per-seed sliced) state dict
         self.shared = n_slots < len(slots)
+        gens = generators if generators is not None else [None] * members
         dims = [in_dim, *hidden, out_dim]
         self.weights = nn.ParameterList()
         self.biases = nn.ParameterList()
         for fan_in, fan_out in itertools.pairwise(dims):
             bound = 1.0 / math.sqrt(fan_in)  # nn.Linear's default init
-            self.weights.append(nn.Parameter(torch.empty(n_slots, fan_in, fan_out).uniform_(-bound, bound)))
-            self.biases.append(nn.Parameter(torch.empty(n_slots, 1, fan_out).uniform_(-bound, bound)))
+            w = torch.empty(members, n_slots, fan_in, fan_out)
+            b = torch.empty(members, n_slots, 1, fan_out)
+            for m, g in enumerate(gens):
+                w[m].uniform_(-bound, bound, generator=g)
+                b[m].uniform_(-bound, bound, generator=g)
+            self.weights.append(nn.Parameter(w.flatten(0, 1)))
+            self.biases.append(nn.Parameter(b.flatten(0, 1)))
 
     def layer(self, i: int) -> tuple[torch.Tensor, torch.Tensor]:
-        """Weight [A, in, out] and bias [A, 1, out] of layer `i`, one slice per agent."""
+        """Weight [M * A, in, out] and bias [M * A, 1, out] of layer `i`, one slice per agent."""
         w, b = self.weights[i], self.biases[i]
         if self.shared:
-            w, b = w.index_select(0, self.slots), b.index_select(0, self.slots)
+            M = self.members
+            w, b = (
+                w.unflatten(0, (M, -1))[:, self.slots].flatten(0, 1),
+                b.unflatten(0, (M, -1))[:, self.slots].flatten(0, 1),
+            )
         return w, b
 
     def forward(self, x: torch.Tensor, start: int = 0) -> torch.Tensor:
-        """Layers from `start` on; with `start=1`, x is the first layer's pre-activation [A, B, hidden]."""
+        """Layers from `start` on; with `start=1`, x is the first layer's pre-activation [M * A, B, hidden]."""
         if start:
             x = F.relu(x)
         last = len(self.weights) - 1
@@ -121,101 +144,151 @@ def agent_slots(n_agents: int, share_follower_params: bool) -> list[int]:
 
 
 class Actors(nn.Module):
-    """Every predator's actor: padded observations [A, B, max_obs] -> raw outputs [A, B, max_act].
+    """Every predator's actor, for `members` seeds: padded observations [M * A, B, max_obs] -> raw [M * A, B, max_act].
 
     Raw outputs are pre-activations: force (2, through tanh) and, for the leader, command logits (7).
     """
 
-    def __init__(self, layout: JointLayout, hidden: tuple[int, ...], share_follower_params: bool) -> None:
+    def __init__(
+        self,
+        layout: JointLayout,
+        hidden: tuple[int, ...],
+        share_follower_params: bool,
+        members: int = 1,
+        generators: list[torch.Generator] | None = None,
+    ) -> None:
         super().__init__()
-        self.layout = layout
-        self.net = AgentEnsemble(
-            agent_slots(layout.n_agents, share_follower_params), layout.max_obs, layout.max_act, hidden
-        )
+        self.layout, self.members = layout, members
+        slots = agent_slots(layout.n_agents, share_follower_params)
+        self.net = AgentEnsemble(slots, layout.max_obs, layout.max_act, hidden, members, generators)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         return self.net(obs)
 
 
 class Critics(nn.Module):
-    """Every predator's Q(o, a): observations and actions in, [A, B, 1] out.
+    """Every predator's Q(o, a), for `members` seeds: observations and actions in, [M * A, B, 1] out.
 
-    MADDPG (`centralised`): every Q_i sees the joint observation and joint action; IDDPG: its own.
+    MADDPG (`centralised`): every Q_i sees its member's joint observation and joint action; IDDPG: its own.
     The first layer is split into an observation part and an action part, so the update computes
     the observation part once and reuses it for the actor's pass, where only the actions change.
     """
 
-    def __init__(self, layout: JointLayout, hidden: tuple[int, ...], centralised: bool, share_follower_params: bool):
+    def __init__(
+        self,
+        layout: JointLayout,
+        hidden: tuple[int, ...],
+        centralised: bool,
+        share_follower_params: bool,
+        members: int = 1,
+        generators: list[torch.Generator] | None = None,
+    ) -> None:
         super().__init__()
+        self.members, self.n_agents = members, layout.n_agents
         self.obs_dim = layout.joint_obs if centralised else layout.max_obs
         act_dim = layout.joint_act if centralised else layout.max_act
-        self.net = AgentEnsemble(agent_slots(layout.n_agents, share_follower_params), self.obs_dim + act_dim, 1, hidden)
+        slots = agent_slots(layout.n_agents, share_follower_params)
+        self.net = AgentEnsemble(slots, self.obs_dim + act_dim, 1, hidden, members, generators)
 
     def observe(self, obs: torch.Tensor) -> torch.Tensor:
-        """First-layer pre-activation of the observations, bias included: [B, D] (shared) or [A, B, D] -> [A, B, H]."""
+        """First-layer pre-activation of the observations, bias in: [M, B, D] (joint) or [M*A, B, D] -> [M*A, B, H]."""
         w, b = self.net.layer(0)
-        return torch.matmul(obs, w[:, : self.obs_dim]) + b
+        w = w[:, : self.obs_dim]
+        if obs.shape[0] == w.shape[0]:  # one input per agent (IDDPG)
+            return torch.baddbmm(b, obs, w)
+        M, A = self.members, self.n_agents  # the joint view: every agent of a member reads the same input
+        return (obs.unsqueeze(1) @ w.unflatten(0, (M, A))).flatten(0, 1) + b
 
     def forward(self, observed: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
-        """Q from `observe(obs)` [A, B, H] and actions [A, B, act_dim]: [A, B, 1]."""
+        """Q from `observe(obs)` [M * A, B, H] and actions [M * A, B, act_dim]: [M * A, B, 1]."""
         w, _ = self.net.layer(0)
         return self.net(torch.baddbmm(observed, actions, w[:, self.obs_dim :]), start=1)
 
 
-def padded_obs(td: TensorDictBase, layout: JointLayout) -> torch.Tensor:
-    """Observations of every agent, zero-padded to the widest: [A, B, max_obs]."""
-    leader = td.get(("leader", "observation"))  # [B, 1, D_L]
-    followers = td.get(("followers", "observation"))  # [B, n, D_F]
+def padded_obs(td: TensorDictBase, layout: JointLayout, members: int = 1) -> torch.Tensor:
+    """Observations of every agent, zero-padded to the widest: [M * A, B, max_obs].
+
+    `td` has batch [M, B], or [M * B] (a collector's flat batch, member-major) with `members` given.
+    """
+    leader = td.get(("leader", "observation"))  # [.., 1, D_L]
+    followers = td.get(("followers", "observation"))  # [.., n, D_F]
     width = layout.max_obs
-    leader = F.pad(leader, (0, width - leader.shape[-1]))
-    followers = F.pad(followers, (0, width - followers.shape[-1]))
-    return torch.cat([leader, followers], 1).transpose(0, 1)
+    obs = torch.cat(
+        [F.pad(leader, (0, width - leader.shape[-1])), F.pad(followers, (0, width - followers.shape[-1]))], -2
+    )
+    obs = obs.reshape(members, -1, *obs.shape[-2:]) if obs.dim() == 3 else obs  # [M, B, A, max_obs]
+    return obs.transpose(1, 2).flatten(0, 1)
 
 
 def joint_obs(td: TensorDictBase) -> torch.Tensor:
-    """Every agent's observation side by side, as the centralised critic sees it: [B, joint_obs]."""
+    """Every agent's observation side by side, as the centralised critic sees it: [.., joint_obs]."""
     return torch.cat(
-        [td.get(("leader", "observation")).flatten(1), td.get(("followers", "observation")).flatten(1)], -1
+        [td.get(("leader", "observation")).flatten(-2), td.get(("followers", "observation")).flatten(-2)], -1
     )
 
 
 def joint_action(td: TensorDictBase, commands: bool) -> torch.Tensor:
-    """Every agent's action side by side, in `JointLayout` order: [B, joint_act]."""
-    parts = [td.get(("leader", "action")).flatten(1)]
+    """Every agent's action side by side, in `JointLayout` order: [.., joint_act]."""
+    parts = [td.get(("leader", "action")).flatten(-2)]
     if commands:
-        parts.append(td.get(("leader", "command")).flatten(1))
-    parts.append(td.get(("followers", "action")).flatten(1))
+        parts.append(td.get(("leader", "command")).flatten(-2))
+    parts.append(td.get(("followers", "action")).flatten(-2))
     return torch.cat(parts, -1)
 
 
-def act(raw: torch.Tensor, layout: JointLayout, mode: str, noise_std: float, tau: float) -> list[torch.Tensor]:
-    """Raw outputs [A, B, max_act] -> each agent's action [B, act_dim], in `JointLayout` order.
+def draw(
+    sample: Callable[..., torch.Tensor],
+    shape: tuple[int, ...],
+    generators: list[torch.Generator] | None,
+    like: torch.Tensor,
+) -> torch.Tensor:
+    """`sample` (torch.rand / torch.randn) of [M, *shape], member m from `generators[m]` (all global when None)."""
+    kw = {"device": like.device, "dtype": like.dtype}
+    if generators is None:
+        return sample(shape, **kw)
+    return torch.stack([sample(shape[1:], generator=g, **kw) for g in generators])
+
+
+def act(
+    raw: torch.Tensor,
+    layout: JointLayout,
+    mode: str,
+    noise_std: float,
+    tau: float,
+    generators: list[torch.Generator] | None = None,
+) -> torch.Tensor:
+    """Raw outputs [M * A, B, max_act] -> every member's joint action [M, B, joint_act] (`JointLayout` order).
 
     mode "explore": force tanh + Gaussian noise (clipped to [-1, 1]), command Gumbel-softmax with a
     hard one-hot forward and a soft gradient (straight-through); "train": the same without force noise,
-    for the actor and target updates; "greedy": tanh force, argmax command.
+    for the actor and target updates; "greedy": tanh force, argmax command. Member m's noise comes
+    from `generators[m]`.
     """
-    force = torch.tanh(raw[..., :FORCE])  # [A, B, 2]
+    A = layout.n_agents
+    raw = raw.unflatten(0, (-1, A))  # [M, A, B, max_act]
+    force = torch.tanh(raw[..., :FORCE])  # [M, A, B, 2]
     if mode == "explore" and noise_std > 0:
-        force = (force + noise_std * torch.randn_like(force)).clamp(-1.0, 1.0)
-    actions = [force[a] for a in range(layout.n_agents)]
+        force = (force + noise_std * draw(torch.randn, force.shape, generators, force)).clamp(-1.0, 1.0)
+    parts = [force[:, 0]]
     if layout.act_dims[0] > FORCE:
-        logits = raw[0, :, FORCE : FORCE + N_COMMANDS]
+        logits = raw[:, 0, :, FORCE : FORCE + N_COMMANDS]  # [M, B, 7]
         if mode == "greedy":
-            command = F.one_hot(logits.argmax(-1), N_COMMANDS).to(logits.dtype)
+            parts.append(F.one_hot(logits.argmax(-1), N_COMMANDS).to(logits.dtype))
         else:
-            command = gumbel_straight_through(logits, tau)
-        actions[0] = torch.cat([force[0], command], -1)
-    return actions
+            parts.append(gumbel_straight_through(logits, tau, generators))
+    parts.append(force[:, 1:].transpose(1, 2).flatten(-2))  # followers: [M, B, 2n]
+    return torch.cat(parts, -1)
 
 
-def gumbel_straight_through(logits: torch.Tensor, tau: float) -> torch.Tensor:
-    """Gumbel-softmax with a hard one-hot forward and the soft sample's gradient (straight-through).
+def gumbel_straight_through(
+    logits: torch.Tensor, tau: float, generators: list[torch.Generator] | None = None
+) -> torch.Tensor:
+    """Gumbel-softmax [M, B, K] with a hard one-hot forward and the soft sample's gradient (straight-through).
 
     The same estimator as `F.gumbel_softmax(hard=True)`; the noise is drawn as -log(-log U) because
     torch's `exponential_` sampler is about 3x slower on the CPU, and this runs twice per update.
     """
-    uniform = torch.rand_like(logits).clamp_(min=torch.finfo(logits.dtype).tiny)
+    uniform = draw(torch.rand, logits.shape, generators, logits).clamp_(min=torch.finfo(logits.dtype).tiny)
     soft = ((logits - uniform.log_().neg_().log_()) / tau).softmax(-1)
     hard = F.one_hot(soft.argmax(-1), logits.shape[-1]).to(soft.dtype)
     return hard - soft.detach() + soft
@@ -225,23 +298,34 @@ class Policy(TensorDictModuleBase):
     """The predators' joint policy for collectors and evaluation: observations in, env actions out.
 
     It explores (Gaussian force noise, Gumbel command) under TorchRL's RANDOM exploration type, the
-    collector's default, and acts greedily (tanh, argmax) under DETERMINISTIC.
+    collector's default, and acts greedily (tanh, argmax) under DETERMINISTIC. With M members (seeds)
+    the env's batch is M blocks of games, member-major; block m is played by member m's actors and
+    explores with `generators[m]`.
     """
 
-    def __init__(self, actors: Actors, commands: bool, noise_std: float, gumbel_tau: float) -> None:
+    def __init__(
+        self,
+        actors: Actors,
+        commands: bool,
+        noise_std: float,
+        gumbel_tau: float,
+        generators: list[torch.Generator] | None = None,
+    ) -> None:
         super().__init__()
         self.actors, self.commands = actors, commands
-        self.noise_std, self.gumbel_tau = noise_std, gumbel_tau
+        self.noise_std, self.gumbel_tau, self.generators = noise_std, gumbel_tau, generators
         self.in_keys = [("leader", "observation"), ("followers", "observation")]
         self.out_keys = [("leader", "action"), ("followers", "action")] + ([("leader", "command")] if commands else [])
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
-        layout = self.actors.layout
+        layout, M = self.actors.layout, self.actors.members
         mode = "greedy" if exploration_type() in (ExplorationType.DETERMINISTIC, ExplorationType.MODE) else "explore"
-        actions = act(self.actors(padded_obs(td, layout)), layout, mode, self.noise_std, self.gumbel_tau)
-        B = actions[0].shape[0]
-        td.set(("leader", "action"), actions[0][:, :FORCE].reshape(B, 1, FORCE))
+        raw = self.actors(padded_obs(td, layout, M))
+        joint = act(raw, layout, mode, self.noise_std, self.gumbel_tau, self.generators).flatten(0, 1)  # [M * B, joint]
+        td.set(("leader", "action"), joint[:, None, :FORCE])
+        at = FORCE
         if self.commands:
-            td.set(("leader", "command"), actions[0][:, FORCE:].reshape(B, 1, N_COMMANDS))
-        td.set(("followers", "action"), torch.stack(actions[1:], 1))
+            td.set(("leader", "command"), joint[:, None, FORCE : FORCE + N_COMMANDS])
+            at += N_COMMANDS
+        td.set(("followers", "action"), joint[:, at:].unflatten(-1, (-1, FORCE)))
         return td

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import numpy as np
@@ -61,12 +62,15 @@ class LeaderFollowerEnv(EnvBase):
         *,
         num_envs: int = 1,
         device: torch.device | str = "cpu",
-        seed: int | None = None,
+        seed: int | Sequence[int] | None = None,
         render_mode: str | None = None,
         compile_kernel: bool = False,
     ) -> None:
         if not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs={num_envs!r} is not allowed: an integer >= 1")
+        seeds = list(seed) if isinstance(seed, Sequence) else [seed]
+        if not seeds:
+            raise ValueError("seed=[] is not allowed: an int, None, or a non-empty list of ints (one per block)")
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode={render_mode!r} is not allowed: None or 'rgb_array'")
         self.cfg: EnvConfig = to_config(EnvConfig, env, "env")
@@ -77,7 +81,8 @@ class LeaderFollowerEnv(EnvBase):
             curriculum = CurriculumConfig(episodes=curriculum)
         self.curriculum_cfg: CurriculumConfig = to_config(CurriculumConfig, curriculum, "curriculum")
         self.render_mode = render_mode
-        super().__init__(device=device, batch_size=torch.Size([num_envs]))
+        self.groups, self.games_per_group = len(seeds), num_envs
+        super().__init__(device=device, batch_size=torch.Size([num_envs * len(seeds)]))
 
         cfg = self.cfg
         self.n_followers = n = cfg.n_followers
@@ -87,9 +92,10 @@ class LeaderFollowerEnv(EnvBase):
         self._build_constants()
         self._make_specs()
 
-        B, E = num_envs, self.n_agents + cfg.num_obstacles
-        self._rng = torch.Generator(device=self.device)
-        self._rng.manual_seed(int(torch.empty((), dtype=torch.int64).random_().item()) if seed is None else seed)
+        B, E = self.batch_size[0], self.n_agents + cfg.num_obstacles
+        self._rngs = [torch.Generator(device=self.device) for _ in seeds]  # block g draws from its own
+        for g, s in zip(self._rngs, seeds, strict=True):
+            g.manual_seed(int(torch.empty((), dtype=torch.int64).random_().item()) if s is None else s)
         # Game state laid out [2, E, B] (see `physics`): entities are leader, followers, prey, obstacles.
         self._pos = torch.zeros(2, E, B, device=self.device)
         self._vel = torch.zeros(2, E, B, device=self.device)
@@ -97,7 +103,7 @@ class LeaderFollowerEnv(EnvBase):
         self._command = self._free_command().expand(B, -1).clone()
         self._in_curriculum = torch.zeros(B, dtype=torch.bool, device=self.device)
         self._curriculum_over = self.curriculum_cfg.episodes == 0
-        self.episodes_started = 0  # over the whole batch; drives the curriculum
+        self._started = [0] * self.groups  # episodes started in each block; drives its curriculum
         # The physics-to-observation kernel is pure, so torch.compile can fuse it whole (see README: speed).
         self._advance = torch.compile(self._advance_eager, dynamic=False) if compile_kernel else self._advance_eager
 
@@ -239,9 +245,22 @@ class LeaderFollowerEnv(EnvBase):
 
     # ---------------------------------------------------------------- TorchRL API
 
+    @property
+    def episodes_started(self) -> int:
+        """Episodes started over the whole batch (every block)."""
+        return sum(self._started)
+
     def _set_seed(self, seed: int | None) -> None:
+        """Seed every block's generator with `seed`: all blocks then play the same games."""
         if seed is not None:
-            self._rng.manual_seed(seed)
+            for g in self._rngs:
+                g.manual_seed(seed)
+
+    def _rand(self, *lead: int) -> torch.Tensor:
+        """Uniform [*lead, B] in [0, 1), block g's games from block g's generator."""
+        return torch.cat(
+            [torch.rand(*lead, self.games_per_group, generator=g, device=self.device) for g in self._rngs], -1
+        )
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs: Any) -> TensorDictBase:
         mask = None if tensordict is None else tensordict.get("_reset", None)
@@ -255,21 +274,23 @@ class LeaderFollowerEnv(EnvBase):
     def _reset_games(self, mask: torch.Tensor) -> None:
         """New episodes in the games where `mask` [B] is True; the other games are untouched."""
         cfg, A = self.cfg, self.n_agents
-        _, E, B = self._pos.shape
-        fresh = torch.rand(2, E, B, generator=self._rng, device=self.device) * 2 - 1
+        E = self._pos.shape[1]
+        fresh = self._rand(2, E) * 2 - 1
         fresh[:, :A] *= cfg.init_range
         fresh[:, A:] *= 0.9  # obstacles, as MPE places them
         self._pos = torch.where(mask, fresh, self._pos)
         self._vel = torch.where(mask, 0.0, self._vel)
         self._t = torch.where(mask, 0, self._t)
         self._command = torch.where(mask.unsqueeze(-1), self._free_command(), self._command)
-        # Episode indices over the batch, in game order; the curriculum covers the first `episodes`.
-        index = self.episodes_started + torch.cumsum(mask, 0) - 1
+        # Episode indices over each block, in game order; the curriculum covers each block's first `episodes`.
+        blocks = mask.view(self.groups, -1)
+        started = torch.tensor(self._started, device=self.device).unsqueeze(1)
+        index = (started + torch.cumsum(blocks, 1) - 1).flatten()
         active = mask & (index < self.curriculum_cfg.episodes)
         self._in_curriculum = torch.where(mask, active, self._in_curriculum)
-        self.episodes_started += int(mask.sum())
+        self._started = [s + int(c) for s, c in zip(self._started, blocks.sum(1).tolist(), strict=True)]
         if not self._curriculum_over:
-            self._curriculum_over = self.episodes_started >= self.curriculum_cfg.episodes and not bool(
+            self._curriculum_over = min(self._started) >= self.curriculum_cfg.episodes and not bool(
                 self._in_curriculum.any()
             )
 
@@ -285,9 +306,7 @@ class LeaderFollowerEnv(EnvBase):
         self._check_finite(leader_force, follower_force, command)
         spot = None
         if self.cfg.capture.respawn:
-            spot = (torch.rand(2, self.batch_size[0], generator=self._rng, device=self.device) * 2 - 1) * (
-                self.cfg.init_range
-            )
+            spot = (self._rand(2) * 2 - 1) * self.cfg.init_range
         self._pos, self._vel, self._command, out = self._advance(
             self._pos,
             self._vel,
@@ -505,33 +524,45 @@ class LeaderFollowerEnv(EnvBase):
             self._observation(self._pos, self._vel, self._command, self._no_capture(), None, _exact_matmul(self.device))
         )
 
-    def game_state(self) -> dict[str, Any]:
-        """Everything that decides the games' future: for checkpoints, restored by `load_game_state`."""
+    def game_state(self, group: int = 0) -> dict[str, Any]:
+        """Everything that decides block `group`'s future, as a one-block env holds it: for checkpoints."""
+        games = slice(group * self.games_per_group, (group + 1) * self.games_per_group)
+        in_curriculum = self._in_curriculum[games].clone()
         return {
-            "pos": self._pos.clone(),
-            "vel": self._vel.clone(),
-            "t": self._t.clone(),
-            "command": self._command.clone(),
-            "in_curriculum": self._in_curriculum.clone(),
-            "rng": self._rng.get_state(),
-            "episodes_started": self.episodes_started,
-            "curriculum_over": self._curriculum_over,
+            "pos": self._pos[..., games].clone(),
+            "vel": self._vel[..., games].clone(),
+            "t": self._t[games].clone(),
+            "command": self._command[games].clone(),
+            "in_curriculum": in_curriculum,
+            "rng": self._rngs[group].get_state(),
+            "episodes_started": self._started[group],
+            "curriculum_over": self._started[group] >= self.curriculum_cfg.episodes and not bool(in_curriculum.any()),
         }
 
-    def load_game_state(self, state: dict[str, Any]) -> None:
-        """Restore a `game_state()` of an env of the same shape; refuses another shape, naming it."""
-        if tuple(state["pos"].shape) != tuple(self._pos.shape):
+    def load_game_state(self, state: dict[str, Any] | list[dict[str, Any]]) -> None:
+        """Restore `game_state()` of every block (a list, one per block; a dict for a one-block env).
+
+        Refuses a state of another shape, naming it.
+        """
+        states = state if isinstance(state, list) else [state]
+        want = (*self._pos.shape[:2], self.games_per_group)
+        if len(states) != self.groups or any(tuple(s["pos"].shape) != want for s in states):
+            shapes = [tuple(s["pos"].shape) for s in states]
             raise ValueError(
-                f"game state has shape {tuple(state['pos'].shape)} (xy, entities, games); "
-                f"this env has {tuple(self._pos.shape)}"
+                f"game state has {len(states)} block(s) of shape {shapes} (xy, entities, games); "
+                f"this env has {self.groups} of {want}"
             )
         dev = self.device
-        self._pos, self._vel = state["pos"].to(dev), state["vel"].to(dev)
-        self._t, self._command = state["t"].to(dev), state["command"].to(dev)
-        self._in_curriculum = state["in_curriculum"].to(dev)
-        self._rng.set_state(state["rng"])
-        self.episodes_started = int(state["episodes_started"])
-        self._curriculum_over = bool(state["curriculum_over"])
+
+        def cat(key: str) -> torch.Tensor:
+            return torch.cat([s[key].to(dev) for s in states], -1 if key in ("pos", "vel") else 0)
+
+        self._pos, self._vel, self._t, self._command = cat("pos"), cat("vel"), cat("t"), cat("command")
+        self._in_curriculum = cat("in_curriculum")
+        for g, s in zip(self._rngs, states, strict=True):
+            g.set_state(s["rng"])
+        self._started = [int(s["episodes_started"]) for s in states]
+        self._curriculum_over = all(bool(s["curriculum_over"]) for s in states)
 
     # ---------------------------------------------------------------- rendering
 
