@@ -83,7 +83,7 @@ class AgentEnsemble(nn.Module):
             w, b = self.layer(i)
             x = torch.baddbmm(b, x, w)
             if i < last:
-                x = F.relu(x)
+                x = x.relu_()  # in place: baddbmm's backward does not need its output
         return x
 
 
