@@ -1,6 +1,7 @@
 # lf-torchrl: the run's config. Groups pick the game (env), the reward setting, the curriculum,
-# the algorithm, the experiment's budget and the logger. Every key is documented in its dataclass
-# (lf_torchrl/env/config.py for env, reward, curriculum; lf_torchrl/config.py for the rest).
+# the algorithm, the experiment's budget, the logger and the reading of what the paper leaves open
+# (SPEC §8). Every key is documented in its dataclass (lf_torchrl/env/config.py for env, reward,
+# curriculum; lf_torchrl/config.py for the rest).
 defaults:
   - config_schema
   - env: paper
@@ -9,6 +10,7 @@ defaults:
   - algo: maddpg
   - experiment: paper
   - logger: csv
+  - reading: paper   # SPEC §8: paper | respawn | narrow_view | respawn_narrow | prose_case3 (sets env/reward keys)
   - _self_
 
 seed: 0
@@ -22,6 +24,6 @@ hydra:
     dir: outputs/runs/${now:%Y-%m-%d_%H-%M-%S}_${reward.name}_${algo.name}_seed${seed}
   sweep:
     dir: outputs/sweeps/${now:%Y-%m-%d_%H-%M-%S}
-    subdir: ${reward.name}_${algo.name}_seed${seed}
+    subdir: ${reading_dir:${reading.name}}${reward.name}_${algo.name}_seed${seed}
   job:
     chdir: false

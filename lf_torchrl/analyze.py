@@ -28,9 +28,10 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from lf_torchrl.captures import RandomPolicy
 from lf_torchrl.env import prey as prey_rules
 from lf_torchrl.env.leader_follower import N_COMMANDS, LeaderFollowerEnv
-from lf_torchrl.evaluate import EVAL_SEED, RandomPolicy, finished_runs
+from lf_torchrl.evaluate import EVAL_SEED, finished_runs
 
 INTERVENTIONS = ("kept", "free", "random", "shuffled")
 GRID_CELLS = 26  # the occupancy grid over [-1.3, 1.3]^2: cells of 0.1 x 0.1
@@ -213,7 +214,7 @@ def analyze_run(run_dir: Path, games: int = 1000, seed: int = EVAL_SEED) -> dict
 
     from lf_torchrl import checkpoint
     from lf_torchrl.config import saved_config
-    from lf_torchrl.train import build
+    from lf_torchrl.learner import build
 
     payload = checkpoint.load(run_dir / checkpoint.CHECKPOINT)
     cfg = saved_config(payload["config"])

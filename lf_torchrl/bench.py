@@ -2,7 +2,7 @@
 
     lf-bench env                  # LeaderFollowerEnv vs mpe2's simple_tag_v3
     lf-bench env --compile        # also with the torch.compile'd step kernel
-    lf-bench train                # the real training loop: collect, sample, update; projected paper run
+    lf-bench train                # update rounds: one seed fp32 vs 10 seeds fp32 / bf16; projected runs and grid
 
 Progress goes to stderr, the JSON to stdout (and to `--out` if given).
 """
@@ -10,6 +10,7 @@ Progress goes to stderr, the JSON to stdout (and to `--out` if given).
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import os
 import platform
@@ -22,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from lf_torchrl.agents.models import JointLayout
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 
 
@@ -116,84 +118,194 @@ def env_benchmark(args: argparse.Namespace) -> dict:
     return result
 
 
-def train_benchmark(args: argparse.Namespace) -> dict:
-    """Time the real loop (`lf_torchrl.train`'s parts) on the paper config and project a full run."""
+def round_flops(layout: JointLayout, hidden: tuple[int, ...], batch: int, centralised: bool = True) -> dict:
+    """Matmul FLOPs of one update round of one seed, from the layout: forward and backward passes.
+
+    A linear layer [B, i] x [i, o] costs 2 B i o forward; its backward costs as much again for the
+    weight gradient and again for the input gradient, where that is needed.
+    """
+    A = layout.n_agents
+    c_obs = layout.joint_obs if centralised else layout.max_obs
+    c_act = layout.joint_act if centralised else layout.max_act
+    actor = [layout.max_obs, *hidden, layout.max_act]
+    rest = [*hidden, 1]  # the critic after its first layer
+
+    def lin(i: int, o: int) -> int:
+        return 2 * batch * i * o * A
+
+    actor_fwd = sum(lin(i, o) for i, o in itertools.pairwise(actor))
+    rest_fwd = sum(lin(i, o) for i, o in itertools.pairwise(rest))
+    critic_fwd = lin(c_obs, hidden[0]) + lin(c_act, hidden[0]) + rest_fwd
+    forward = 2 * actor_fwd + 2 * critic_fwd + lin(c_act, hidden[0]) + rest_fwd  # targets, critic, actor, Q(fresh)
+    critic_bwd = lin(c_obs, hidden[0]) + lin(c_act, hidden[0]) + 2 * rest_fwd  # dW everywhere, dX past layer 1
+    through_critic = lin(c_act, hidden[0]) + rest_fwd  # the actor loss: dX only, critic frozen
+    actor_bwd = 2 * actor_fwd - lin(actor[0], actor[1])  # no input gradient for the observations
+    return {"forward": forward, "backward": critic_bwd + through_critic + actor_bwd}
+
+
+def matmul_shapes(layout: JointLayout, hidden: tuple[int, ...], batch: int, members: int) -> list[tuple[int, ...]]:
+    """The (batch, m, k, n) of every bmm in a round's forward pass (backward shapes are their transposes)."""
+    A = layout.n_agents * members
+    actor = [layout.max_obs, *hidden, layout.max_act]
+    critic = [layout.joint_obs + layout.joint_act, *hidden, 1]
+    return [(A, batch, i, o) for dims in (actor, critic) for i, o in itertools.pairwise(dims)]
+
+
+def bmm_rate(shapes: list[tuple[int, ...]], dtype: torch.dtype, device: str, reps: int = 20) -> float:
+    """GFLOP/s of plain `torch.bmm` over `shapes` and their backward transposes: the limit a round can reach."""
+    calls = []
+    for b, m, k, n in shapes:
+        for x, y in (((b, m, k), (b, k, n)), ((b, m, n), (b, n, k)), ((b, k, m), (b, m, n))):  # fwd, dX, dW
+            calls.append((torch.randn(x, device=device, dtype=dtype), torch.randn(y, device=device, dtype=dtype)))
+    flops = sum(2 * x.shape[0] * x.shape[1] * x.shape[2] * y.shape[2] for x, y in calls)
+
+    def run(n: int) -> None:
+        for _ in range(n):
+            for x, y in calls:
+                torch.bmm(x, y)
+        if device.startswith("cuda"):
+            torch.cuda.synchronize()
+
+    run(3)
+    return flops * _rate(run, reps, 5) / 1e9
+
+
+def _train_case(cfg_overrides: list[str], args: argparse.Namespace) -> dict:
+    """Run the real loop of one config: per-frame collect/extend and per-round sample costs, and a
+    closure timing `n` update rounds on samples drawn from its filled buffers."""
     from hydra import compose, initialize_config_dir
     from torchrl.collectors import Collector
 
     from lf_torchrl.config import CONF_DIR, resolve_defaults
-    from lf_torchrl.train import build, update
+    from lf_torchrl.learner import build, sample_updates, update
 
-    torch.set_num_threads(args.threads)
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = resolve_defaults(compose(config_name="config", overrides=[f"device={args.device}", *args.overrides]))
+        cfg = resolve_defaults(compose(config_name="config", overrides=[f"device={args.device}", *cfg_overrides]))
     parts = build(cfg)
-    exp, algo = cfg.experiment, cfg.algo
+    exp, algo, M = cfg.experiment, cfg.algo, len(parts.seeds)
     frames_per_batch = exp.num_envs * exp.steps_per_batch
     updates_per_batch = frames_per_batch // algo.frames_per_update
-    # Batches that fill the buffer before updates start, then one untimed batch of updates (Adam state,
-    # allocator): the projection is of the steady state a 22,000-round run spends its time in.
-    warm = -(-algo.learning_starts // frames_per_batch) + 1
+    warm = -(-algo.learning_starts // frames_per_batch)  # batches that fill the buffers before updates start
     collector = Collector(
         parts.env,
         parts.policy,
-        frames_per_batch=frames_per_batch,
-        total_frames=(warm + args.batches) * frames_per_batch,
+        frames_per_batch=frames_per_batch * M,
+        total_frames=(warm + args.batches) * frames_per_batch * M,
         device=cfg.device,
         track_traj_ids=False,
         auto_register_policy_transforms=False,
     )
-    times = {"collect": 0.0, "extend": 0.0, "sample": 0.0, "update": 0.0}
-    sync = torch.cuda.synchronize if parts.env.device.type == "cuda" else (lambda: None)
+    times = {"collect": 0.0, "extend": 0.0, "sample": 0.0}
     tick = time.perf_counter()
     for i, batch in enumerate(collector):
         timed = i >= warm
         now = time.perf_counter()
         times["collect"] += (now - tick) * timed
-        parts.buffer.extend(batch.select(*parts.stored_keys).reshape(-1))
+        for buffer, block in zip(parts.buffers, batch.select(*parts.stored_keys).reshape(M, -1).unbind(0), strict=True):
+            buffer.extend(block)
         times["extend"] += (time.perf_counter() - now) * timed
-        if i >= warm - 1 and len(parts.buffer) >= algo.learning_starts:
+        if timed:
             now = time.perf_counter()
-            samples = parts.buffer.sample(updates_per_batch * algo.batch_size).reshape(updates_per_batch, -1)
-            sync()
-            times["sample"] += (time.perf_counter() - now) * timed
-            now = time.perf_counter()
-            for sample in samples.unbind(0):
-                update(parts, sample, algo.grad_clip, algo.grad_clip_per_tensor)
-            sync()
-            if timed:
-                times["update"] += time.perf_counter() - now
-                done = (i - warm + 1) * updates_per_batch
-                _log(f"batch {i - warm + 1}/{args.batches}: {times['update'] / done * 1e3:.1f} ms/update")
+            sample_updates(parts.buffers, updates_per_batch, algo.batch_size)
+            _sync(args.device)
+            times["sample"] += time.perf_counter() - now
         tick = time.perf_counter()
     collector.shutdown()
-    frames = args.batches * frames_per_batch
-    rounds = args.batches * updates_per_batch
+    samples = sample_updates(parts.buffers, args.rounds, algo.batch_size).unbind(0)
+
+    def rounds() -> float:
+        """Seconds per update round over `args.rounds` rounds."""
+        start = time.perf_counter()
+        for sample in samples:
+            update(parts, sample, algo.grad_clip, algo.grad_clip_per_tensor)
+        _sync(args.device)
+        return (time.perf_counter() - start) / len(samples)
+
+    rounds()  # Adam state, allocator, autocast caches
+    frames = args.batches * frames_per_batch  # per seed
     paper_frames = exp.episodes * parts.env.cfg.max_steps
-    paper_rounds = (paper_frames - algo.learning_starts) // algo.frames_per_update
-    per_frame = (times["collect"] + times["extend"]) / frames
-    per_round = (times["sample"] + times["update"]) / rounds
     return {
-        "benchmark": "train",
-        "what": "the real lf-train loop on the paper config: Collector over the batched env with the exploring "
-        "policy, replay buffer extend/sample, MADDPG updates of all 4 agents (batch 1024) and soft target updates",
-        "projected_paper_run_s": round(paper_frames * per_frame + paper_rounds * per_round, 1),
-        "env_frames_per_s": round(frames / times["collect"], 1),
-        "update_rounds_per_s": round(rounds / times["update"], 2),
-        "breakdown_s_per_paper_run": {
-            "collect": round(paper_frames * times["collect"] / frames, 1),
-            "extend": round(paper_frames * times["extend"] / frames, 1),
-            "sample": round(paper_rounds * times["sample"] / rounds, 1),
-            "update": round(paper_rounds * times["update"] / rounds, 1),
-        },
-        "measured": {
-            "batches": args.batches,
-            "frames": frames,
-            "update_rounds": rounds,
-            **{k: round(v, 3) for k, v in times.items()},
-        },
-        "paper_run": {"frames": paper_frames, "update_rounds": paper_rounds, "num_envs": exp.num_envs},
+        "cfg": cfg,
+        "seeds": M,
+        "rounds": rounds,
+        "collect_s_per_frame": times["collect"] / frames,
+        "extend_s_per_frame": times["extend"] / frames,
+        "sample_s_per_round": times["sample"] / (args.batches * updates_per_batch),
+        "paper_frames": paper_frames,
+        "paper_rounds": (paper_frames - algo.learning_starts) // algo.frames_per_update,
     }
+
+
+def _sync(device: str) -> None:
+    if device.startswith("cuda"):
+        torch.cuda.synchronize()
+
+
+def train_benchmark(args: argparse.Namespace) -> dict:
+    """The update round of one seed in fp32 against S seeds in fp32 and bf16, in one run; projected runs."""
+    torch.set_num_threads(args.threads)
+    S = args.seeds
+    cases = {"1_fp32": (1, "fp32"), f"{S}_fp32": (S, "fp32"), f"{S}_bf16": (S, "bf16")}
+    built = {}
+    for name, (seeds, precision) in cases.items():
+        _log(f"{name}: filling {seeds} buffer(s) with the real loop")
+        built[name] = _train_case([f"experiment.seeds={seeds}", f"algo.precision={precision}", *args.overrides], args)
+    # Rounds timed in alternating windows, so a drift of the host's speed hits every case alike.
+    per_round = {name: [] for name in cases}
+    for w in range(args.windows):
+        for name, case in built.items():
+            per_round[name].append(case["rounds"]())
+        _log(f"window {w + 1}/{args.windows}: " + ", ".join(f"{n} {v[-1] * 1e3:.1f} ms" for n, v in per_round.items()))
+    cfg = built["1_fp32"]["cfg"]
+    from lf_torchrl.config import make_env
+
+    layout = JointLayout.of(make_env(cfg, num_envs=1))
+    hidden, batch = tuple(cfg.algo.hidden), cfg.algo.batch_size
+    flops = round_flops(layout, hidden, batch, cfg.algo.centralised)
+    seed_flops = flops["forward"] + flops["backward"]
+    limit = {
+        "1_fp32": bmm_rate(matmul_shapes(layout, hidden, batch, 1), torch.float32, args.device),
+        f"{S}_fp32": bmm_rate(matmul_shapes(layout, hidden, batch, S), torch.float32, args.device),
+        f"{S}_bf16": bmm_rate(matmul_shapes(layout, hidden, batch, S), torch.bfloat16, args.device),
+    }
+    result: dict = {
+        "benchmark": "train",
+        "what": "MADDPG update rounds (4 actors + 4 critics per seed, batch 1024) of one seed in fp32 and of "
+        f"{S} seeds trained together (experiment.seeds) in fp32 and bf16, timed in alternating windows in one "
+        "run; collect/extend/sample costs from the real lf-train loop of each; projected paper runs and grid",
+        "round_gflop_per_seed": round(seed_flops / 1e9, 4),
+        "cases": {},
+    }
+    base = statistics.median(per_round["1_fp32"])
+    for name, case in built.items():
+        t = statistics.median(per_round[name])
+        seeds = case["seeds"]
+        run_s = case["paper_frames"] * (case["collect_s_per_frame"] + case["extend_s_per_frame"]) + case[
+            "paper_rounds"
+        ] * (t + case["sample_s_per_round"])
+        gflops = seed_flops * seeds / t / 1e9
+        result["cases"][name] = {
+            "seeds": seeds,
+            "precision": cases[name][1],
+            "round_ms": round(t * 1e3, 2),
+            "round_ms_per_seed": round(t * 1e3 / seeds, 2),
+            "per_seed_speedup_vs_1_fp32": round(base / (t / seeds), 2),
+            "gflop_per_s": round(gflops, 1),
+            "bmm_gflop_per_s_at_these_shapes": round(limit[name], 1),
+            "fraction_of_bmm_rate": round(gflops / limit[name], 3),
+            "projected_paper_run_s": round(run_s, 1),  # one process: all its seeds
+            "projected_grid_h": round(
+                -(-40 // seeds) * run_s / 3600, 2
+            ),  # 4 settings x 10 seeds, one process at a time
+            "breakdown_s_per_paper_run": {
+                "collect": round(case["paper_frames"] * case["collect_s_per_frame"], 1),
+                "extend": round(case["paper_frames"] * case["extend_s_per_frame"], 1),
+                "sample": round(case["paper_rounds"] * case["sample_s_per_round"], 1),
+                "update": round(case["paper_rounds"] * t, 1),
+            },
+            "round_ms_windows": [round(v * 1e3, 2) for v in per_round[name]],
+        }
+    return result
 
 
 def _machine() -> dict:
@@ -221,7 +333,10 @@ def main(argv: list[str] | None = None) -> None:
     env.add_argument("--threads", type=int, default=os.cpu_count() or 1, help="torch intra-op threads")
     env.add_argument("--out", type=Path, help="also write the JSON here")
     train = sub.add_parser("train", help="frames/s, update rounds/s and the projected time of a paper-protocol run")
-    train.add_argument("--batches", type=int, default=4, help="timed collector batches (after the warm-up fill)")
+    train.add_argument("--batches", type=int, default=2, help="timed collector batches (after the warm-up fill)")
+    train.add_argument("--seeds", type=int, default=10, help="S, the population compared with one seed")
+    train.add_argument("--rounds", type=int, default=10, help="update rounds per timed window")
+    train.add_argument("--windows", type=int, default=7, help="alternating timed windows; the median is reported")
     train.add_argument("--device", default="cpu")
     train.add_argument("--threads", type=int, default=os.cpu_count() or 1, help="torch intra-op threads")
     train.add_argument("--out", type=Path, help="also write the JSON here")

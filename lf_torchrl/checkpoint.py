@@ -1,15 +1,30 @@
-"""Checkpoints: written atomically, refused with a message naming the file when missing, corrupt or foreign."""
+"""Checkpoints: written atomically, one per seed, refused with a message naming the file when missing,
+corrupt or foreign; `save_checkpoints` / `restore` move a run's whole state in and out of them."""
 
 from __future__ import annotations
 
+import copy
 import os
+import random
+import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+import numpy as np
 import torch
+from omegaconf import DictConfig, OmegaConf
+from tensordict import TensorDictBase
+
+from lf_torchrl.learner import Progress, seed_config
+
+if TYPE_CHECKING:
+    from lf_torchrl.learner import Parts
 
 CHECKPOINT = "checkpoint.pt"
 FORMAT = 1
+# A resumed run must match the checkpoint in these sections ...
+SHAPING_SECTIONS = ("env", "reward", "curriculum", "algo", "experiment", "reading", "seed")
+PER_PROCESS = ("experiment.stop_after_batches", "experiment.seeds")  # ... except these, which belong to one process
 
 
 class CheckpointError(RuntimeError):
@@ -97,3 +112,85 @@ def stack_optimizers(states: list[dict[str, Any]]) -> dict[str, Any]:
         },
         "param_groups": states[0]["param_groups"],
     }
+
+
+# ---------------------------------------------------------------- a run's state
+
+
+def rng_state() -> dict[str, Any]:
+    state = {"torch": torch.get_rng_state(), "numpy": np.random.get_state(), "python": random.getstate()}
+    if torch.cuda.is_available():
+        state["cuda"] = torch.cuda.get_rng_state_all()
+    return state
+
+
+def set_rng_state(state: dict[str, Any]) -> None:
+    torch.set_rng_state(state["torch"])
+    np.random.set_state(state["numpy"])
+    random.setstate(state["python"])
+    if "cuda" in state and torch.cuda.is_available():
+        torch.cuda.set_rng_state_all(state["cuda"])
+
+
+def save_checkpoints(
+    paths: list[Path], cfg: DictConfig, parts: Parts, progress: Progress, rows: list[list[dict]]
+) -> None:
+    """One checkpoint per seed, each exactly what a run of that seed alone would write."""
+    M = len(parts.seeds)
+    loss, actor_opt, critic_opt = parts.loss.state_dict(), parts.actor_opt.state_dict(), parts.critic_opt.state_dict()
+    for m, (path, seed) in enumerate(zip(paths, parts.seeds, strict=True)):
+        payload = {
+            "config": OmegaConf.to_container(seed_config(cfg, seed), resolve=True),
+            "progress": vars(progress),
+            "loss": member(loss, m, M),
+            "actor_opt": member_optimizer(actor_opt, m, M),
+            "critic_opt": member_optimizer(critic_opt, m, M),
+            "env": parts.env.game_state(m),
+            "rng": {**rng_state(), "learner": parts.generators[m].get_state()},
+            "metrics": rows[m],
+        }
+        if cfg.experiment.save_buffer:
+            payload["buffer"] = parts.buffers[m].state_dict()
+        save(path, payload)
+
+
+def restore(
+    paths: list[Path], payloads: list[dict], cfg: DictConfig, parts: Parts
+) -> tuple[Progress, list[list[dict]]]:
+    """Load each seed's checkpoint into freshly built parts; refuse one from another game or algorithm."""
+    for path, payload, seed in zip(paths, payloads, parts.seeds, strict=True):
+        current = OmegaConf.to_container(seed_config(cfg, seed), resolve=True)
+        check_compatible(path, payload["config"], current, SHAPING_SECTIONS, PER_PROCESS)
+        if "learner" not in payload["rng"]:
+            raise CheckpointError(f"{path}: written by an older lf-torchrl (no learner generator); start afresh")
+    try:
+        parts.loss.load_state_dict(stack_members([p["loss"] for p in payloads]))
+        parts.actor_opt.load_state_dict(stack_optimizers([p["actor_opt"] for p in payloads]))
+        parts.critic_opt.load_state_dict(stack_optimizers([p["critic_opt"] for p in payloads]))
+    except (RuntimeError, KeyError, ValueError) as err:
+        raise CheckpointError(f"{paths[0]}: weights do not fit this run's models ({err})") from None
+    for path, payload, buffer, gen in zip(paths, payloads, parts.buffers, parts.generators, strict=True):
+        if "buffer" in payload:
+            buffer.load_state_dict(to_device(payload["buffer"], parts.env.device))
+        else:
+            print(
+                f"[lf-train] {path} has no replay buffer (experiment.save_buffer=false): refilling "
+                f"{cfg.algo.learning_starts} transitions before updates resume; the run will not be bit-identical",
+                file=sys.stderr,
+            )
+        buffer.set_rng(gen)  # loading a buffer installs a generator of its own; the seed's learner one is shared
+    return Progress(**payloads[0]["progress"]), [list(p["metrics"]) for p in payloads]
+
+
+def to_device(state: Any, device: torch.device) -> Any:
+    """A nested state dict with every tensor moved to `device` (checkpoints load on the CPU)."""
+    if isinstance(state, torch.Tensor | TensorDictBase):
+        return state.to(device)
+    if isinstance(state, dict):  # a shallow copy keeps the type and what TensorDict notes on it (batch size)
+        out = copy.copy(state)
+        for k, v in state.items():
+            out[k] = to_device(v, device)
+        return out
+    if isinstance(state, list | tuple):
+        return type(state)(to_device(v, device) for v in state)
+    return state

@@ -69,6 +69,16 @@ class LoggerConfig:
 
 
 @dataclass
+class ReadingConfig:
+    """Which reading of what the paper leaves open (SPEC §8) the run's keys follow: `conf/reading/`."""
+
+    name: str = "paper"
+
+
+READINGS_FOR_ONE_REWARD = {"prose_case3": "case3"}  # readings of one Table III cell
+
+
+@dataclass
 class Config:
     """Top level of `conf/config.yaml`."""
 
@@ -78,6 +88,7 @@ class Config:
     algo: AlgoConfig = MISSING
     experiment: ExperimentConfig = MISSING
     logger: LoggerConfig = MISSING
+    reading: ReadingConfig = field(default_factory=ReadingConfig)
     seed: int = 0
     device: str = "cpu"  # any torch device: "cpu", "cuda", "cuda:1"
     compile_env: bool = False  # torch.compile the env's step kernel
@@ -95,10 +106,21 @@ def register_configs() -> None:
     cs.store(group="algo", name="algo_schema", node=AlgoConfig)
     cs.store(group="experiment", name="experiment_schema", node=ExperimentConfig)
     cs.store(group="logger", name="logger_schema", node=LoggerConfig)
+    if not OmegaConf.has_resolver("reading_dir"):
+        # Run dirs of a reading other than the paper's sit in a folder named for it: <reading>/<run>.
+        OmegaConf.register_new_resolver("reading_dir", lambda name: "" if name == "paper" else f"{name}/")
 
 
 def resolve_defaults(cfg: DictConfig) -> DictConfig:
-    """Fill the keys whose default depends on others (in place): algo.learning_starts = batch_size * 50."""
+    """Fill the keys whose default depends on others (in place): algo.learning_starts = batch_size * 50.
+
+    Also refuses a reading that does not apply to the run's reward (prose_case3 reads case 3 only).
+    """
+    reading = cfg.get("reading", {}).get("name", "paper")
+    if reading in READINGS_FOR_ONE_REWARD and cfg.reward.name != READINGS_FOR_ONE_REWARD[reading]:
+        raise ValueError(
+            f"reading={reading} reads reward={READINGS_FOR_ONE_REWARD[reading]} only; got reward={cfg.reward.name}"
+        )
     if cfg.algo.learning_starts is None:
         cfg.algo.learning_starts = 50 * cfg.algo.batch_size
     return cfg

@@ -41,6 +41,7 @@ class Run:
     algo: str
     seed: int
     curriculum_episodes: int
+    reading: str = "paper"  # SPEC §8 (conf/reading/); runs from before the group have the paper's keys
     eval: dict | None = None
     analysis: dict | None = None  # lf-analyze's analysis.json, when there is one
     curve: list[tuple[float, float]] = field(default_factory=list)  # (episodes, greedy captures per episode)
@@ -48,10 +49,13 @@ class Run:
     problem: str | None = None  # why this run is not in the averages
 
 
-def load_runs(sweep: Path, algo: str = "maddpg") -> list[Run]:
-    """Every run dir under `sweep` (one with a config.yaml), with what is missing said, not skipped."""
+def load_runs(sweep: Path, algo: str | None = "maddpg", nested: bool = False) -> list[Run]:
+    """Every run dir under `sweep` (one with a config.yaml), with what is missing said, not skipped.
+
+    `nested`: also run dirs in subfolders (`<reading>/<run>`); `algo=None` keeps every algorithm.
+    """
     runs = []
-    for cfg_path in sorted(sweep.glob("*/config.yaml")):
+    for cfg_path in sorted(sweep.glob("**/config.yaml" if nested else "*/config.yaml")):
         cfg = yaml.safe_load(cfg_path.read_text())
         run = Run(
             cfg_path.parent,
@@ -59,9 +63,10 @@ def load_runs(sweep: Path, algo: str = "maddpg") -> list[Run]:
             cfg["algo"]["name"],
             int(cfg["seed"]),
             int(cfg["curriculum"]["episodes"]),
+            (cfg.get("reading") or {}).get("name", "paper"),
         )
         eval_path, summary = run.dir / "eval.json", run.dir / "summary.json"
-        if run.algo != algo:
+        if algo is not None and run.algo != algo:
             run.problem = f"algo {run.algo}: this report is of algo={algo}"
         elif not summary.is_file():
             run.problem = "unfinished or failed: no summary.json"
@@ -485,13 +490,44 @@ def report(sweep: Path, algo: str = "maddpg") -> dict:
 
 
 def main(argv: list[str] | None = None) -> None:
-    """`lf-report sweep=<dir> [algo=maddpg]`."""
+    """`lf-report sweep=<dir> [algo=maddpg]`, or over several readings `lf-report sweep=<dir> [paper=<dir>]`."""
     args = dict(a.split("=", 1) for a in (sys.argv[1:] if argv is None else argv) if "=" in a)
-    if "sweep" not in args or set(args) - {"sweep", "algo"}:
+    if "sweep" not in args or set(args) - {"sweep", "algo", "paper", "against"}:
         raise SystemExit(
-            f"usage: lf-report sweep=<sweep dir> [algo=maddpg]; got {sys.argv[1:] if argv is None else argv}"
+            "usage: lf-report sweep=<sweep dir> [algo=maddpg] [paper=<the paper reading's sweep>] [against=<sweep>]; "
+            f"got {sys.argv[1:] if argv is None else argv}"
         )
-    out = report(Path(args["sweep"]), args.get("algo", "maddpg"))
+    sweep = Path(args["sweep"])
+    if "against" in args:  # the same settings trained two ways, e.g. bf16 populations against fp32 runs
+        from lf_torchrl.sensitivity import compare
+
+        for r in compare(sweep, Path(args["against"])):
+            print(
+                f"{r['setting']}: {r['diff']:+,.0f} ± {r['ci']:,.0f} captures / 100k (p = {r['p']:.3g})",
+                file=sys.stderr,
+            )
+        return
+    if "paper" in args or any(sweep.glob("*/*/config.yaml")):  # readings nest: <reading>/<run>
+        from lf_torchrl.sensitivity import sensitivity_report
+
+        paper = Path(args["paper"]) if "paper" in args else None
+        out = sensitivity_report(sweep, paper)
+        cols = list(out["matrix"])
+        print(f"{'claim (holds after Holm: Y)':<42}" + "".join(f"{c:>16}" for c in cols), file=sys.stderr)
+        for i, claim in enumerate(out["matrix"][cols[0]]["claims"]):
+            cells = (
+                "n/a"
+                if math.isnan(out["matrix"][c]["claims"][i]["p"])
+                else "Y"
+                if out["matrix"][c]["claims"][i]["holds_holm"]
+                else "-"
+                for c in cols
+            )
+            print(f"{claim['claim']:<42}" + "".join(f"{v:>16}" for v in cells), file=sys.stderr)
+        for name, problem in out["problems"].items():
+            print(f"missing: {name}: {problem}", file=sys.stderr)
+        return
+    out = report(sweep, args.get("algo", "maddpg"))
     for c in out["claims"]:
         verdict = f"{'HOLDS' if c['holds'] else 'no   '}  {c['claim']}  (p={c['p']:.3g}, Holm {c['p_holm']:.3g})"
         print(verdict, file=sys.stderr)

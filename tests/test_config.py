@@ -63,3 +63,40 @@ def test_bad_value_fails_when_the_env_is_built() -> None:
     cfg = _compose("env.view_radius=-1")
     with pytest.raises(ValueError, match=r"env\.view_radius=-1\.0 is not allowed"):
         make_env(cfg)
+
+
+READINGS = {  # SPEC §8: each reading's keys (view radius, respawn, case 3's other-follower cell)
+    "paper": (0.5, False, 4.0),
+    "respawn": (0.5, True, 4.0),
+    "narrow_view": (0.25, False, 4.0),
+    "respawn_narrow": (0.25, True, 4.0),
+    "prose_case3": (0.5, False, 2.0),
+}
+
+
+@pytest.mark.parametrize("reading", sorted(READINGS))
+def test_each_reading_sets_its_keys_and_composes_with_the_rest(reading: str) -> None:
+    cfg = _compose(f"reading={reading}", "reward=case3", "algo=iddpg", "env.n_followers=2")
+    assert cfg.reading.name == reading and cfg.algo.name == "iddpg" and cfg.env.n_followers == 2
+    assert (cfg.env.view_radius, cfg.env.capture.respawn, cfg.reward.follower_other) == READINGS[reading]
+    assert _compose(f"reading={reading}", "reward=case3", "env.view_radius=0.4").env.view_radius == 0.4  # CLI wins
+
+
+def test_unknown_reading_is_refused_naming_the_option() -> None:
+    with pytest.raises(ConfigCompositionException, match="reading/wide_view"):
+        _compose("reading=wide_view")
+
+
+def test_prose_case3_reads_case3_only() -> None:
+    from lf_torchrl.config import resolve_defaults
+
+    with pytest.raises(ValueError, match=r"reading=prose_case3 reads reward=case3 only; got reward=case1"):
+        resolve_defaults(_compose("reading=prose_case3", "reward=case1"))
+
+
+def test_run_dirs_say_their_reading() -> None:
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        paper = compose(config_name="config", overrides=["seed=3"], return_hydra_config=True)
+        respawn = compose(config_name="config", overrides=["reading=respawn", "reward=case2"], return_hydra_config=True)
+    assert paper.hydra.sweep.subdir == "case1_maddpg_seed3"  # the committed grid's layout, unchanged
+    assert respawn.hydra.sweep.subdir == "respawn/case2_maddpg_seed0"

@@ -7,8 +7,9 @@ import pytest
 import torch
 from tensordict.nn import TensorDictModuleBase
 
+from lf_torchrl.captures import capture_stats
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
-from lf_torchrl.evaluate import capture_stats, evaluate_run, finished_runs, main
+from lf_torchrl.evaluate import evaluate_run, finished_runs, main
 from scenes import STILL, zero_actions
 
 

@@ -351,3 +351,20 @@ def test_obstacles_push_agents_and_appear_in_observations() -> None:
     push = 100.0 * 1e-3 * math.log1p(math.exp((0.275 - 0.27) / 1e-3))  # k * softplus(penetration / k)
     assert env.velocities[0, 0].tolist() == pytest.approx([-push * 0.1, 0.0], rel=1e-4)
     assert torch.equal(env.positions[0, 5], pos[5])
+
+
+def test_float64_actions_step_as_float32() -> None:
+    """numpy's default dtype: cast to the game's float32, the same step; an integer action is refused."""
+    envs = [LeaderFollowerEnv(num_envs=4, seed=3) for _ in range(2)]
+    tds = [env.reset() for env in envs]
+    action = envs[0].rand_action(tds[0].clone())
+    wide = action.clone()
+    for key in envs[0].action_keys:
+        wide[key] = wide[key].double()
+    a, b = envs[0].step(action)["next"], envs[1].step(wide)["next"]
+    assert torch.equal(a["followers", "observation"], b["followers", "observation"])
+    assert b["followers", "observation"].dtype == torch.float32
+    bad = action.clone()
+    bad["leader", "action"] = torch.ones(4, 1, 2, dtype=torch.long)
+    with pytest.raises(ValueError, match=r"action \('leader', 'action'\) has dtype torch.int64"):
+        envs[0].step(bad)

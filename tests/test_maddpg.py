@@ -183,7 +183,7 @@ def test_one_update_soft_updates_the_targets() -> None:
     """After an update, target = (1 - tau) * old target + tau * new online parameters (tau 0.01)."""
     from torchrl.objectives import SoftUpdate
 
-    from lf_torchrl.train import Parts, update
+    from lf_torchrl.learner import Parts, update
 
     env, _, loss, td = _setup()
     opt_a = torch.optim.Adam(loss.actor_parameters(), lr=1e-2)

@@ -303,7 +303,7 @@ class LeaderFollowerEnv(EnvBase):
         leader_force = tensordict.get(("leader", "action"))  # [B, 1, 2]
         follower_force = tensordict.get(("followers", "action"))  # [B, n, 2]
         command = tensordict.get(("leader", "command")) if self.commands else self._command  # [B, 1, 7]
-        self._check_finite(leader_force, follower_force, command)
+        leader_force, follower_force, command = self._as_state_dtype(leader_force, follower_force, command)
         spot = None
         if self.cfg.capture.respawn:
             spot = (self._rand(2) * 2 - 1) * self.cfg.init_range
@@ -372,12 +372,20 @@ class LeaderFollowerEnv(EnvBase):
 
     # ---------------------------------------------------------------- game pieces
 
-    def _check_finite(self, *actions: torch.Tensor | None) -> None:
+    def _as_state_dtype(self, *actions: torch.Tensor) -> list[torch.Tensor]:
+        """Actions in the game's dtype (numpy's float64 included); a non-float or non-finite one is refused."""
+        out = []
         for key, value in zip(
             (("leader", "action"), ("followers", "action"), ("leader", "command")), actions, strict=True
         ):
-            if value is not None and not bool(torch.isfinite(value).all()):
+            if not value.is_floating_point():
+                raise ValueError(
+                    f"action {key} has dtype {value.dtype}: a float tensor is expected ({self._pos.dtype})"
+                )
+            if not bool(torch.isfinite(value).all()):
                 raise ValueError(f"non-finite value in action {key}: {value[~torch.isfinite(value)][:4].tolist()}")
+            out.append(value.to(self._pos.dtype))
+        return out
 
     def _prey_force(self, predators: torch.Tensor, prey_pos: torch.Tensor, in_curriculum: torch.Tensor) -> torch.Tensor:
         """The scripted prey's push [B, 2]: escape, or seek the nearest predator under the curriculum."""

@@ -1,0 +1,179 @@
+"""What a run is built from and how it learns: the env, the stacked actors and critics of every seed,
+the MADDPG loss, optimizers, target updater and replay buffers (`build`), and one update (`update`).
+
+`experiment.seeds` = S builds seeds seed .. seed + S - 1 together (a population): one env of S blocks
+of games, S replay buffers, every network stacked over the seeds, and one generator per seed for
+everything random in learning, so each seed gets the numbers it would get alone.
+"""
+
+from __future__ import annotations
+
+import random
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from omegaconf import DictConfig
+from tensordict import TensorDictBase
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.objectives import SoftUpdate
+
+from lf_torchrl.agents.maddpg import PRECISIONS, MADDPGLoss, clip_grad_norm_per_agent
+from lf_torchrl.agents.models import Actors, Critics, JointLayout, Policy
+from lf_torchrl.config import make_env
+from lf_torchrl.env.leader_follower import LeaderFollowerEnv
+
+TRAIN_EVAL_SEED = 1_000_003  # the in-training evaluation replays the same games every time
+
+
+@dataclass
+class Parts:
+    """Everything a run is built from; `build` makes it from a config. Lists are per seed."""
+
+    env: LeaderFollowerEnv
+    eval_env: LeaderFollowerEnv
+    policy: Policy
+    loss: MADDPGLoss
+    actor_opt: torch.optim.Optimizer
+    critic_opt: torch.optim.Optimizer
+    target_updater: SoftUpdate
+    buffers: list[TensorDictReplayBuffer]
+    stored_keys: list
+    seeds: list[int] = field(default_factory=lambda: [0])
+    generators: list[torch.Generator] = field(default_factory=list)  # exploration, Gumbel, replay sampling
+
+
+def seed_everything(seed: int) -> None:
+    """Python, NumPy and torch generators (the env and the learner have their own, seeded from the config too)."""
+    random.seed(seed)
+    np.random.seed(seed)
+    torch.manual_seed(seed)
+
+
+def population(cfg: DictConfig) -> list[int]:
+    """The seeds this process trains: seed .. seed + experiment.seeds - 1."""
+    S = cfg.experiment.seeds
+    if not isinstance(S, int) or S < 1:
+        raise ValueError(f"experiment.seeds={S!r} is not allowed: an integer >= 1 (seeds trained in one process)")
+    return list(range(cfg.seed, cfg.seed + S))
+
+
+def seed_config(cfg: DictConfig, seed: int) -> DictConfig:
+    """The config of one seed of a population, as a run of that seed alone would have it."""
+    one = cfg.copy()
+    one.seed, one.experiment.seeds = seed, 1
+    return one
+
+
+def build(cfg: DictConfig, seeds: list[int] | None = None) -> Parts:
+    """Env, models, loss, optimizers, target updater and replay buffers for `seeds` (default: `population(cfg)`)."""
+    if cfg.threads > 0:
+        torch.set_num_threads(cfg.threads)
+    seeds = population(cfg) if seeds is None else seeds
+    if cfg.algo.precision not in PRECISIONS:
+        raise ValueError(f"algo.precision={cfg.algo.precision!r} is not allowed: one of {PRECISIONS}")
+    seed_everything(seeds[0])
+    env = make_env(cfg, seed=seeds)
+    eval_env = LeaderFollowerEnv(
+        cfg.env,
+        cfg.reward,
+        0,
+        num_envs=cfg.experiment.eval_games,
+        device=cfg.device,
+        seed=[TRAIN_EVAL_SEED] * len(seeds),
+    )
+    algo, M = cfg.algo, len(seeds)
+    # Per seed: weights from a CPU generator seeded with it, then a generator on the env's device, seeded
+    # from that one, for everything random in learning: so a seed's numbers do not depend on its peers.
+    init = [torch.Generator().manual_seed(s) for s in seeds]
+    layout = JointLayout.of(env)
+    hidden = tuple(algo.hidden)
+    actors = Actors(layout, hidden, algo.share_follower_params, M, init).to(env.device)
+    critics = Critics(layout, hidden, algo.centralised, algo.share_follower_params, M, init).to(env.device)
+    gens = [torch.Generator(device=env.device).manual_seed(int(torch.randint(2**62, (), generator=g))) for g in init]
+    policy = Policy(actors, env.commands, algo.noise_std, algo.gumbel_tau, gens)
+    loss = MADDPGLoss(
+        actors,
+        critics,
+        centralised=algo.centralised,
+        gamma=algo.gamma,
+        actor_reg=algo.actor_reg,
+        gumbel_tau=algo.gumbel_tau,
+        precision=algo.precision,
+        generators=gens,
+    )
+    actor_opt = torch.optim.Adam(loss.actor_parameters(), lr=algo.lr_actor, fused=True)
+    critic_opt = torch.optim.Adam(loss.critic_parameters(), lr=algo.lr_critic, fused=True)
+    buffers = [
+        TensorDictReplayBuffer(storage=LazyTensorStorage(algo.buffer_size, device=env.device), generator=g)
+        for g in gens
+    ]
+    target_updater = SoftUpdate(loss, tau=algo.tau)
+    return Parts(
+        env, eval_env, policy, loss, actor_opt, critic_opt, target_updater, buffers, stored_keys(env), seeds, gens
+    )
+
+
+def stored_keys(env: LeaderFollowerEnv) -> list:
+    """What a transition keeps in the replay buffer: observations, actions, next observations, rewards."""
+    obs = [(g, "observation") for g in ("leader", "followers")]
+    keys = [*obs, *env.action_keys, *(("next", *k) for k in obs), *(("next", *k) for k in env.reward_keys)]
+    return [*keys, ("next", "terminated")]
+
+
+def check_memory(cfg: DictConfig) -> int:
+    """Bytes the population's replay buffers will take; refuses, before any work, a population that cannot fit."""
+    env = make_env(cfg, num_envs=1)
+    one = env.rand_step(env.reset()).select(*stored_keys(env))  # one transition, as the buffer stores it
+    per_seed = sum(t.element_size() * t.numel() for t in one.values(True, True)) * cfg.algo.buffer_size
+    need = per_seed * cfg.experiment.seeds
+    free = _free_memory(env.device)
+    if free is not None and need > 0.9 * free:
+        raise MemoryError(
+            f"experiment.seeds={cfg.experiment.seeds}: the replay buffers need {need / 2**30:.1f} GiB "
+            f"({per_seed / 2**30:.2f} GiB a seed at algo.buffer_size={cfg.algo.buffer_size}) and {env.device} "
+            f"has {free / 2**30:.1f} GiB free: lower experiment.seeds or algo.buffer_size"
+        )
+    return need
+
+
+def _free_memory(device: torch.device) -> int | None:
+    """Bytes free on `device` (the CPU: MemAvailable of /proc/meminfo), or None where it cannot be told."""
+    if device.type == "cuda":
+        return torch.cuda.mem_get_info(device)[0]
+    meminfo = Path("/proc/meminfo")
+    for line in meminfo.read_text().splitlines() if meminfo.is_file() else []:
+        if line.startswith("MemAvailable:"):
+            return int(line.split()[1]) * 1024
+    return None
+
+
+def update(parts: Parts, sample: TensorDictBase, grad_clip: float, per_tensor: bool = False) -> TensorDictBase:
+    """One MADDPG update of every agent's critic and actor (of every seed), then the soft target update."""
+    losses = parts.loss(sample)
+    parts.actor_opt.zero_grad(set_to_none=True)
+    parts.critic_opt.zero_grad(set_to_none=True)
+    # The actor loss sees detached critic params, so one backward gives each optimizer its own gradients.
+    (losses["loss_critic"] + losses["loss_actor"]).backward()
+    clip_grad_norm_per_agent(parts.loss.critic_parameters(), grad_clip, per_tensor)
+    clip_grad_norm_per_agent(parts.loss.actor_parameters(), grad_clip, per_tensor)
+    parts.critic_opt.step()
+    parts.actor_opt.step()
+    parts.target_updater.step()
+    return losses
+
+
+def sample_updates(buffers: list[TensorDictReplayBuffer], updates: int, batch_size: int) -> TensorDictBase:
+    """`updates` batches for every seed, each seed's from its own buffer: [updates, seeds, batch_size]."""
+    drawn = [b.sample(updates * batch_size).reshape(updates, batch_size) for b in buffers]
+    return drawn[0].unsqueeze(1) if len(drawn) == 1 else torch.stack(drawn, 1)
+
+
+@dataclass
+class Progress:
+    frames: int = 0  # per seed
+    updates: int = 0  # updates run
+    skipped_updates: int = 0  # updates due while a resumed run refilled an unsaved buffer
+    batches: int = 0
+    wall_s: float = 0.0

@@ -1,0 +1,249 @@
+"""`lf-report sweep=<dir> paper=outputs/paper`: the paper's claims under each reading (SPEC §8).
+
+A sweep with several readings (`<reading>/<reward>_<algo>_seed<s>`) and algorithms is split into
+columns: one per reading of MADDPG, plus `iddpg` (decentralised critics under the paper reading).
+The paper column comes from the sweep's own paper runs or, if it has none, from `paper=`. Each
+column gets `report.claims` (Holm-adjusted within the column) and each claim's effect with its 95%
+CI; written to `<sweep>/results.md` with `fig_readings.png` (captures and the leader's share per
+setting and reading) and the channel per reading from lf-analyze. Missing runs are named, never
+averaged. A reading of one reward setting (prose_case3: case 3) borrows the paper column's other
+settings, which its keys leave unchanged.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+from lf_torchrl.config import READINGS_FOR_ONE_REWARD
+from lf_torchrl.report import SETTINGS, Run, claims, load_runs, mean_ci, per_setting
+
+COLUMNS = ("paper", "respawn", "narrow_view", "respawn_narrow", "prose_case3", "iddpg")
+COUNTED_AS_EVENTS = ("respawn", "respawn_narrow")  # a capture moves the prey: captures are events, not steps
+
+
+def column_of(run: Run) -> str:
+    """The matrix column of a run: its reading (MADDPG), or its algorithm (under the paper reading)."""
+    if run.algo == "maddpg":
+        return run.reading
+    return run.algo if run.reading == "paper" else f"{run.reading}+{run.algo}"
+
+
+def welch_diff(a: list[float], b: list[float]) -> tuple[float, float]:
+    """mean(a) - mean(b) and the half-width of its 95% Welch interval (NaN with fewer than 2 each)."""
+    if len(a) < 2 or len(b) < 2:
+        return (float(np.mean(a) - np.mean(b)) if a and b else math.nan), math.nan
+    va, vb = np.var(a, ddof=1) / len(a), np.var(b, ddof=1) / len(b)
+    df = (va + vb) ** 2 / (va**2 / (len(a) - 1) + vb**2 / (len(b) - 1)) if va + vb > 0 else 1.0
+    return float(np.mean(a) - np.mean(b)), float(stats.t.ppf(0.975, df) * math.sqrt(va + vb))
+
+
+def effects(table: dict[str, dict]) -> list[tuple[float, float, str]]:
+    """Each claim's effect (value, 95% half-width, unit), in `report.claims` order."""
+    cap = {s: table[s]["captures_per_100k"] for s in SETTINGS}
+    out = [(*welch_diff(cap[c], cap["noncom"]), "captures / 100k") for c in ("case1", "case2", "case3")]
+    out.append((*mean_ci(table["case1"]["leader_share_per_seed"]), "leader share"))
+    out.append((*mean_ci(table["case2"]["follower_share_per_seed"]), "follower share"))
+    out += [(*welch_diff(cap["case3"], cap[o]), "captures / 100k") for o in ("case1", "case2")]
+    return out
+
+
+def load_columns(sweep: Path, paper: Path | None = None) -> dict[str, list[Run]]:
+    """Runs per column, in COLUMNS order (then any other); the paper column from `paper` if the sweep has none."""
+    runs = load_runs(sweep, algo=None, nested=True)
+    if paper is not None and not any(column_of(r) == "paper" for r in runs):
+        runs += [r for r in load_runs(paper, "maddpg") if r.reading == "paper"]
+    found: dict[str, list[Run]] = {}
+    for r in runs:
+        found.setdefault(column_of(r), []).append(r)
+    order = [c for c in COLUMNS if c in found] + sorted(set(found) - set(COLUMNS))
+    return {c: found[c] for c in order}
+
+
+def matrix(columns: dict[str, list[Run]]) -> dict[str, dict]:
+    """Per column: the table, the tested claims with their effects, the seeds per setting and any borrowed settings."""
+    out = {}
+    paper = [r for r in columns.get("paper", []) if r.eval is not None]
+    for col, runs in columns.items():
+        good = [r for r in runs if r.eval is not None]
+        borrowed = []
+        if col in READINGS_FOR_ONE_REWARD:
+            own = READINGS_FOR_ONE_REWARD[col]
+            borrowed = sorted({r.reward for r in paper if r.reward != own})
+            good = [r for r in good if r.reward == own] + [r for r in paper if r.reward != own]
+        table = per_setting(good)
+        tested = claims(table)
+        for c, (value, ci, unit) in zip(tested, effects(table), strict=True):
+            c["effect"], c["effect_ci"], c["unit"] = value, ci, unit
+        out[col] = {"table": table, "claims": tested, "borrowed": borrowed}
+    return out
+
+
+def _cell(c: dict) -> str:
+    if math.isnan(c["p"]):
+        return "n/a"
+    verdict = "**yes**" if c["holds_holm"] else "no"
+    if c["unit"] == "captures / 100k":
+        effect = f"{c['effect']:+,.0f}" + ("" if math.isnan(c["effect_ci"]) else f" ± {c['effect_ci']:,.0f}")
+    else:
+        effect = f"{c['effect']:.3f}" + ("" if math.isnan(c["effect_ci"]) else f" ± {c['effect_ci']:.3f}")
+    return f"{verdict} (p {c['p_holm']:.2g}; {effect})"
+
+
+def channel(runs: list[Run]) -> dict[str, dict[str, tuple[float, float] | None]]:
+    """Per COM setting, from analysis.json: the cost of forcing "free" (captures/episode), speaker and listener bits."""
+    out = {}
+    for setting in ("case1", "case2", "case3"):
+        found = [r.analysis for r in runs if r.reward == setting and r.analysis]
+        info = [a["information"] for a in found if a.get("information")]
+        out[setting] = {
+            "free_cost": mean_ci([-a["intervention_change"]["free/push_kept"] for a in found]) if found else None,
+            "speaker_bits": mean_ci([i["speaker_bits"] for i in info]) if info else None,
+            "listener_bits": mean_ci([float(np.mean(i["listener_bits_per_follower"])) for i in info]) if info else None,
+            "seeds": len(found),
+        }
+    return out
+
+
+def results_md(sweep: Path, columns: dict[str, list[Run]], tested: dict[str, dict]) -> str:
+    cols = list(tested)
+    lines = [
+        f"# Which readings reproduce the paper: `{sweep}`",
+        "",
+        "Each column is one reading of what the paper leaves open (SPEC §8), MADDPG, the full protocol "
+        "(45,000 episodes, 100,000 greedy steps); `iddpg` is the paper reading with decentralised critics. "
+        "A cell: the verdict after Holm's correction over the column's seven claims, the Holm-adjusted "
+        "one-sided p, and the effect with its 95% CI (difference in captures per 100k steps, or the share).",
+        "",
+        "Under `respawn` and `respawn_narrow` a capture moves the prey to a random point, so captures are "
+        "**events**; elsewhere they are touching steps (MPE counting). Compare verdicts across that line, "
+        "not capture counts.",
+        "",
+        "## The claims matrix",
+        "",
+        "| claim | " + " | ".join(cols) + " |",
+        "| --- |" + " --- |" * len(cols),
+    ]
+    for i, claim in enumerate(tested[cols[0]]["claims"]):
+        lines.append(f"| {claim['claim']} | " + " | ".join(_cell(tested[c]["claims"][i]) for c in cols) + " |")
+    lines += ["", "Seeds per setting (case1 / case2 / case3 / non-COM):", ""]
+    for c in cols:
+        seeds = " / ".join(str(len(tested[c]["table"][s]["seeds"])) for s in SETTINGS)
+        borrowed = tested[c]["borrowed"]
+        note = f" ({', '.join(borrowed)} from the paper column: this reading does not change them)" if borrowed else ""
+        lines.append(f"- {c}: {seeds}{note}")
+    lines += ["", "## Captures per setting (mean ± 95% CI over seeds, per 100k steps; leader share)", ""]
+    lines += ["| reading | " + " | ".join(SETTINGS) + " |", "| --- |" + " --- |" * len(SETTINGS)]
+    for c in cols:
+        cells = []
+        for s in SETTINGS:
+            row = tested[c]["table"][s]
+            if not row["seeds"]:
+                cells.append("-")
+                continue
+            mean, ci = mean_ci(row["captures_per_100k"])
+            cells.append(f"{mean:,.0f} ± {ci:,.0f} ({row['leader_share']:.3f})")
+        lines.append(f"| {c} | " + " | ".join(cells) + " |")
+    lines += ["", "## The channel per reading (lf-analyze; mean ± 95% CI over seeds)", ""]
+    lines += ['Cost of forcing every command to "free" (captures per episode lost), speaker and listener bits.', ""]
+    lines += ['| reading | setting | seeds | cost of "free" | speaker bits | listener bits |', "|" + " --- |" * 6]
+    for c in cols:
+        for setting, ch in channel([r for r in columns[c] if r.eval is not None]).items():
+            if not ch["seeds"]:
+                continue
+            fmt = ["-" if v is None else f"{v[0]:.3f} ± {v[1]:.3f}" for v in (ch["speaker_bits"], ch["listener_bits"])]
+            free = "-" if ch["free_cost"] is None else f"{ch['free_cost'][0]:.2f} ± {ch['free_cost'][1]:.2f}"
+            lines.append(f"| {c} | {setting} | {ch['seeds']} | {free} | {fmt[0]} | {fmt[1]} |")
+    problems = [(c, r) for c, runs in columns.items() for r in runs if r.problem]
+    missing = [f"{c} x {s}" for c in cols for s in SETTINGS if not tested[c]["table"][s]["seeds"]]
+    lines += ["", "## Missing or unfinished runs (not averaged)", ""]
+    lines += [f"- {c}: `{r.dir}`: {r.problem}" for c, r in problems] or ["- none"]
+    lines += ["", "Cells with no finished run: " + (", ".join(missing) if missing else "none"), ""]
+    lines += ["Figure: `fig_readings.png`.", ""]
+    return "\n".join(lines)
+
+
+def fig_readings(tested: dict[str, dict], path: Path) -> None:
+    """Captures per setting for each reading (grouped bars, 95% CI, seed dots) and the leader's share."""
+    from lf_torchrl.report import _plt, _save
+
+    plt = _plt()
+    cols = list(tested)
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13, 4.5))
+    width = 0.8 / len(cols)
+    colours = plt.get_cmap("tab10").colors
+    for j, c in enumerate(cols):
+        label = c
+        for i, s in enumerate(SETTINGS):
+            values = tested[c]["table"][s]["captures_per_100k"]
+            if not values:
+                continue
+            x = i - 0.4 + width * (j + 0.5)
+            mean, ci = mean_ci(values)
+            ax.bar(x, mean, width, yerr=ci, capsize=2, color=colours[j % 10], label=label)
+            label = None  # one legend entry per reading
+            ax.scatter(np.full(len(values), x), values, color="black", s=4, zorder=3)
+            share = tested[c]["table"][s]["leader_share"]
+            ax2.bar(x, 0.0 if math.isnan(share) else share, width, color=colours[j % 10])
+    for a in (ax, ax2):
+        a.set_xticks(range(len(SETTINGS)), ["Case 1", "Case 2", "Case 3", "non-COM"])
+    ax.legend(fontsize=8)
+    ax.set_ylabel("captures per 100,000 steps (respawn: events)")
+    ax.set_title("Captures per setting and reading: mean, 95% CI, seeds")
+    ax2.set_ylabel("leader's share of captures")
+    ax2.set_title("Who captures: the leader's share")
+    _save(plt, fig, path, 110)
+
+
+def sensitivity_report(sweep: Path, paper: Path | None = None) -> dict[str, dict]:
+    """Write `<sweep>/results.md` and `fig_readings.png`; returns the matrix by column."""
+    columns = load_columns(sweep, paper)
+    if not columns:
+        raise FileNotFoundError(f"sweep={sweep}: no run dir (with a config.yaml) under it")
+    tested = matrix(columns)
+    fig_readings(tested, sweep / "fig_readings.png")
+    (sweep / "results.md").write_text(results_md(sweep, columns, tested))
+    return {"matrix": tested, "problems": {str(r.dir): r.problem for rs in columns.values() for r in rs if r.problem}}
+
+
+def compare(sweep: Path, against: Path) -> list[dict]:
+    """Captures per 100k steps of `sweep`'s runs against `against`'s, per setting: two-sided Welch
+    test and the difference with its 95% CI; written to `<sweep>/comparison.md`."""
+    a = per_setting([r for r in load_runs(sweep, algo=None, nested=True) if r.eval is not None])
+    b = per_setting([r for r in load_runs(against, algo=None, nested=True) if r.eval is not None])
+    rows = []
+    for s in SETTINGS:
+        x, y = a[s]["captures_per_100k"], b[s]["captures_per_100k"]
+        if not x or not y:
+            continue
+        diff, ci = welch_diff(x, y)
+        p = float(stats.ttest_ind(x, y, equal_var=False).pvalue) if len(x) > 1 and len(y) > 1 else math.nan
+        rows.append(
+            {
+                "setting": s,
+                "n": (len(x), len(y)),
+                "means": (float(np.mean(x)), float(np.mean(y))),
+                "diff": diff,
+                "ci": ci,
+                "p": p,
+            }
+        )
+    lines = [
+        f"# `{sweep}` against `{against}`",
+        "",
+        "Captures per 100,000 greedy steps, mean over seeds; the difference with its 95% Welch interval and "
+        "the two-sided Welch p.",
+        "",
+        f"| setting | seeds | `{sweep.name}` | `{against.name}` | difference (95% CI) | p, two-sided |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    lines += [
+        f"| {r['setting']} | {r['n'][0]} vs {r['n'][1]} | {r['means'][0]:,.0f} | {r['means'][1]:,.0f} | "
+        f"{r['diff']:+,.0f} ± {r['ci']:,.0f} | {r['p']:.3g} |"
+        for r in rows
+    ]
+    (sweep / "comparison.md").write_text("\n".join([*lines, ""]))
+    return rows

@@ -1,0 +1,70 @@
+"""lf-report over several readings: the claims matrix from a synthetic sweep with known answers."""
+
+from pathlib import Path
+
+import yaml
+from PIL import Image
+from test_report import _run
+
+from lf_torchrl.report import main
+from lf_torchrl.sensitivity import sensitivity_report
+
+CASE1_BEATS_NONCOM = 0  # index in report.claims
+CASE1_LEADER_MOSTLY = 3
+
+
+def _reading_run(root: Path, reading: str, setting: str, seed: int, per_100k: int, leader: float, **kw) -> None:
+    folder = root if reading == "paper" else root / reading
+    run = _run(folder, setting, seed, per_100k, leader, **kw)
+    cfg = yaml.safe_load((run / "config.yaml").read_text())
+    cfg["reading"] = {"name": reading}
+    (run / "config.yaml").write_text(yaml.safe_dump(cfg))
+
+
+def _sweeps(tmp_path: Path) -> tuple[Path, Path]:
+    paper, sweep = tmp_path / "paper", tmp_path / "sensitivity"
+    noise = (0, 40, -30, 10)
+    for seed, n in enumerate(noise):
+        for setting in ("case1", "case2", "case3", "noncom"):
+            # paper: case1 no better than non-COM, the leader rarely captures
+            _reading_run(paper, "paper", setting, seed, 1000 + n, 0.05)
+            # respawn: case1 far above non-COM and mostly the leader's
+            per = {"case1": 3000, "noncom": 300}.get(setting, 1000)
+            _reading_run(sweep, "respawn", setting, seed, per + n, 0.8 if setting == "case1" else 0.1)
+            if setting != "case3":  # narrow_view: case3 never ran
+                _reading_run(sweep, "narrow_view", setting, seed, 1000 + n, 0.05)
+        _reading_run(sweep, "prose_case3", "case3", seed, 2000 + n, 0.05)
+        if seed < 2:
+            _run(sweep, "case1", seed, 500 + n, 0.02, algo="iddpg")  # the paper reading, decentralised critics
+    _reading_run(sweep, "narrow_view", "case2", 9, 1, 0.0, finished=False)  # killed: named, not averaged
+    return sweep, paper
+
+
+def test_claims_matrix_with_known_answers(tmp_path: Path) -> None:
+    sweep, paper = _sweeps(tmp_path)
+    out = sensitivity_report(sweep, paper)
+    m = out["matrix"]
+    assert list(m) == ["paper", "respawn", "narrow_view", "prose_case3", "iddpg"]
+    assert not m["paper"]["claims"][CASE1_BEATS_NONCOM]["holds_holm"]
+    assert m["respawn"]["claims"][CASE1_BEATS_NONCOM]["holds_holm"]
+    assert m["respawn"]["claims"][CASE1_BEATS_NONCOM]["effect"] == 2700  # 3000 + n vs 300 + n, same noise
+    assert m["respawn"]["claims"][CASE1_LEADER_MOSTLY]["holds_holm"]
+    assert not m["paper"]["claims"][CASE1_LEADER_MOSTLY]["holds_holm"]
+    # prose_case3 has its own case 3 and borrows the paper's other settings: case 3 beats case 1 there
+    assert m["prose_case3"]["borrowed"] == ["case1", "case2", "noncom"]
+    assert m["prose_case3"]["claims"][5]["holds_holm"] and m["prose_case3"]["claims"][5]["effect"] == 1000
+    assert m["iddpg"]["table"]["case1"]["seeds"] == [0, 1] and m["iddpg"]["table"]["case2"]["seeds"] == []
+    assert any("narrow_view/case2_maddpg_seed9" in name for name in out["problems"])
+    text = (sweep / "results.md").read_text()
+    assert "Cells with no finished run: narrow_view x case3" in text and "**events**" in text
+    assert "iddpg x case2" in text
+    with Image.open(sweep / "fig_readings.png") as img:
+        assert img.size[0] > 2 * img.size[1]
+
+
+def test_lf_report_picks_the_matrix_for_a_sweep_of_readings(tmp_path: Path, capsys) -> None:
+    sweep, paper = _sweeps(tmp_path)
+    main([f"sweep={sweep}", f"paper={paper}"])
+    err = capsys.readouterr().err
+    assert "case1 captures more than non-COM" in err and "respawn" in err
+    assert (sweep / "results.md").is_file()
