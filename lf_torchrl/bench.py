@@ -176,9 +176,10 @@ def _train_case(cfg_overrides: list[str], args: argparse.Namespace) -> dict:
     from hydra import compose, initialize_config_dir
     from torchrl.collectors import Collector
 
-    from lf_torchrl.config import CONF_DIR, resolve_defaults
+    from lf_torchrl.config import CONF_DIR, register_configs, resolve_defaults
     from lf_torchrl.learner import build, sample_updates, update
 
+    register_configs()
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = resolve_defaults(compose(config_name="config", overrides=[f"device={args.device}", *cfg_overrides]))
     parts = build(cfg)
@@ -294,6 +295,7 @@ def train_benchmark(args: argparse.Namespace) -> dict:
             "bmm_gflop_per_s_at_these_shapes": round(limit[name], 1),
             "fraction_of_bmm_rate": round(gflops / limit[name], 3),
             "projected_paper_run_s": round(run_s, 1),  # one process: all its seeds
+            "projected_paper_run_s_per_seed": round(run_s / seeds, 1),
             "projected_grid_h": round(
                 -(-40 // seeds) * run_s / 3600, 2
             ),  # 4 settings x 10 seeds, one process at a time
