@@ -1,0 +1,4 @@
+- reward=case2
+- experiment.seeds=5
+- algo.precision=bf16
+- threads=2
