@@ -29,6 +29,7 @@ from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from lf_torchrl.captures import RandomPolicy
+from lf_torchrl.cli import user_errors
 from lf_torchrl.env import prey as prey_rules
 from lf_torchrl.env.leader_follower import N_COMMANDS, LeaderFollowerEnv
 from lf_torchrl.evaluate import EVAL_SEED, finished_runs
@@ -251,14 +252,15 @@ def analyze_run(run_dir: Path, games: int = 1000, seed: int = EVAL_SEED) -> dict
     return result
 
 
+@user_errors("lf-analyze")
 def main(argv: list[str] | None = None) -> None:
     """`lf-analyze run=<dir> | sweep=<dir> [games=1000]`."""
     args = dict(a.split("=", 1) for a in (sys.argv[1:] if argv is None else argv) if "=" in a)
     if set(args) - {"run", "sweep", "games"} or not ({"run", "sweep"} & set(args)):
-        raise SystemExit(f"usage: lf-analyze run=<run dir> | sweep=<sweep dir> [games=N]; got {args}")
+        raise ValueError(f"usage: lf-analyze run=<run dir> | sweep=<sweep dir> [games=N]; got {args}")
     runs = [Path(args["run"])] if "run" in args else finished_runs(Path(args["sweep"]), "lf-analyze")
     if not runs:
-        raise SystemExit(f"sweep={args['sweep']}: no finished run (summary.json and checkpoint.pt) under it")
+        raise FileNotFoundError(f"sweep={args['sweep']}: no finished run (summary.json and checkpoint.pt) under it")
     for run_dir in runs:
         res = analyze_run(run_dir, int(args.get("games", 1000)))
         info = res["information"]

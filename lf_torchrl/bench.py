@@ -24,6 +24,7 @@ import numpy as np
 import torch
 
 from lf_torchrl.agents.models import JointLayout
+from lf_torchrl.cli import user_errors
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 
 
@@ -320,6 +321,7 @@ def _machine() -> dict:
     }
 
 
+@user_errors("lf-bench")
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
         prog="lf-bench", description=__doc__, formatter_class=argparse.RawTextHelpFormatter

@@ -19,6 +19,7 @@ import torch
 
 from lf_torchrl import checkpoint
 from lf_torchrl.captures import RandomPolicy, capture_stats
+from lf_torchrl.cli import user_errors
 from lf_torchrl.config import saved_config
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 from lf_torchrl.learner import build
@@ -76,17 +77,18 @@ def finished_runs(sweep: Path, tool: str) -> list[Path]:
     return runs
 
 
+@user_errors("lf-evaluate")
 def main(argv: list[str] | None = None) -> None:
     """`lf-evaluate run=<dir> | sweep=<dir> [episodes=2000] [seed=...]`."""
     args = dict(a.split("=", 1) for a in (sys.argv[1:] if argv is None else argv) if "=" in a)
     unknown = set(args) - {"run", "sweep", "episodes", "seed"}
     if unknown or not ({"run", "sweep"} & set(args)):
-        raise SystemExit(
+        raise ValueError(
             f"usage: lf-evaluate run=<run dir> | sweep=<sweep dir> [episodes=N] [seed=S]; got {unknown or args}"
         )
     runs = [Path(args["run"])] if "run" in args else finished_runs(Path(args["sweep"]), "lf-evaluate")
     if not runs:
-        raise SystemExit(f"sweep={args['sweep']}: no finished run (summary.json and checkpoint.pt) under it")
+        raise FileNotFoundError(f"sweep={args['sweep']}: no finished run (summary.json and checkpoint.pt) under it")
     for run_dir in runs:
         res = evaluate_run(run_dir, int(args.get("episodes", 2000)), int(args.get("seed", EVAL_SEED)))
         t, r = res["trained"], res["random"]

@@ -29,6 +29,8 @@ import numpy as np
 import yaml
 from scipy import stats
 
+from lf_torchrl.cli import user_errors
+
 SETTINGS = ("case1", "case2", "case3", "noncom")
 STEPS = 100_000  # captures are reported per 100,000 steps, as in the paper
 ALPHA = 0.05
@@ -489,11 +491,12 @@ def report(sweep: Path, algo: str = "maddpg") -> dict:
     return {"table": table, "claims": tested, "problems": {r.dir.name: r.problem for r in runs if r.problem}}
 
 
+@user_errors("lf-report")
 def main(argv: list[str] | None = None) -> None:
     """`lf-report sweep=<dir> [algo=maddpg]`, or over several readings `lf-report sweep=<dir> [paper=<dir>]`."""
     args = dict(a.split("=", 1) for a in (sys.argv[1:] if argv is None else argv) if "=" in a)
     if "sweep" not in args or set(args) - {"sweep", "algo", "paper", "against"}:
-        raise SystemExit(
+        raise ValueError(
             "usage: lf-report sweep=<sweep dir> [algo=maddpg] [paper=<the paper reading's sweep>] [against=<sweep>]; "
             f"got {sys.argv[1:] if argv is None else argv}"
         )

@@ -34,6 +34,7 @@ from tqdm import tqdm
 from lf_torchrl import checkpoint
 from lf_torchrl.agents.maddpg import PRECISIONS
 from lf_torchrl.captures import block_capture_stats
+from lf_torchrl.cli import require_device, user_errors
 from lf_torchrl.config import CONF_DIR, register_configs, resolve_defaults, saved_config
 from lf_torchrl.learner import (
     TRAIN_EVAL_SEED,
@@ -300,6 +301,7 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | list[dict | None] | None:
 
     Returns the run's summary (None if it stopped early); with `experiment.seeds` > 1, one per seed.
     """
+    require_device(cfg.device)
     if cfg.resume not in (None, "auto"):
         run_dir = Path(cfg.resume)
         if (run_dir / "summary.json").is_file():
@@ -343,6 +345,7 @@ register_configs()
 
 
 @hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
+@user_errors("lf-train")
 def main(cfg: DictConfig) -> None:
     run(cfg, Path(HydraConfig.get().runtime.output_dir))
 

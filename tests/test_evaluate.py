@@ -70,13 +70,17 @@ def test_lf_evaluate_writes_eval_json_with_baselines(trained_run: Path) -> None:
     assert again["trained"] == result["trained"]  # a fixed evaluation seed: the same numbers
 
 
-def test_lf_evaluate_refuses_bad_arguments(tmp_path: Path) -> None:
-    with pytest.raises(SystemExit, match="usage"):
-        main(["runs=x"])
-    with pytest.raises(SystemExit, match="no finished run"):
-        main([f"sweep={tmp_path}"])
-    with pytest.raises(Exception, match="no checkpoint there"):
-        main([f"run={tmp_path}"])
+def test_lf_evaluate_refuses_bad_arguments(tmp_path: Path, capsys) -> None:
+    for argv, message in (
+        (["runs=x"], "usage: lf-evaluate"),
+        ([f"sweep={tmp_path}"], "no finished run"),
+        ([f"run={tmp_path}"], "checkpoint.pt: no checkpoint there"),
+    ):
+        with pytest.raises(SystemExit) as exit_:
+            main(argv)
+        err = capsys.readouterr().err.strip()
+        assert exit_.value.code == 2 and err.startswith("lf-evaluate: error: ") and message in err
+        assert "\n" not in err and "Traceback" not in err
 
 
 def test_a_sweep_evaluates_finished_runs_and_names_the_rest(tmp_path: Path, capsys) -> None:

@@ -126,8 +126,9 @@ def test_a_single_seed_gives_no_test(tmp_path: Path) -> None:
 def test_empty_sweep_and_bad_arguments(tmp_path: Path) -> None:
     with pytest.raises(FileNotFoundError, match="no run dir"):
         report(tmp_path)
-    with pytest.raises(SystemExit, match="usage: lf-report"):
+    with pytest.raises(SystemExit) as exit_:
         main(["run=x"])
+    assert exit_.value.code == 2
 
 
 def _analysis(run: Path, free_change: float, commands: bool) -> None:

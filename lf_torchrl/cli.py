@@ -1,0 +1,50 @@
+"""What every command does with a user's mistake: one line naming the key or file, exit status 2.
+
+A bad key or value, a missing or corrupt file, no finished run, CUDA asked for where there is none:
+`<tool>: error: <what and what is allowed>` on stderr and exit 2. Tracebacks are for bugs, or for
+whoever sets `HYDRA_FULL_ERROR=1` (Hydra's own switch) or `LF_DEBUG=1`.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import sys
+from collections.abc import Callable
+from typing import Any
+
+USER_ERRORS = (ValueError, FileNotFoundError, NotADirectoryError, MemoryError, ImportError)
+
+
+def _is_user_error(err: BaseException) -> bool:
+    # checkpoint.CheckpointError too, without importing torch into commands that never load one (lf-report)
+    ckpt = sys.modules.get("lf_torchrl.checkpoint")
+    return isinstance(err, USER_ERRORS) or (ckpt is not None and isinstance(err, ckpt.CheckpointError))
+
+
+def user_errors(tool: str) -> Callable:
+    """Decorate a command's main: a user error becomes one line and exit status 2."""
+
+    def wrap(fn: Callable) -> Callable:
+        @functools.wraps(fn)
+        def inner(*args: Any, **kwargs: Any) -> Any:
+            try:
+                return fn(*args, **kwargs)
+            except Exception as err:
+                debug = os.environ.get("HYDRA_FULL_ERROR") == "1" or os.environ.get("LF_DEBUG") == "1"
+                if debug or not _is_user_error(err):
+                    raise
+                print(f"{tool}: error: {err}", file=sys.stderr)
+                raise SystemExit(2) from None
+
+        return inner
+
+    return wrap
+
+
+def require_device(device: str) -> None:
+    """Refuse a CUDA device where torch sees none, before any work."""
+    import torch
+
+    if str(device).startswith("cuda") and not torch.cuda.is_available():
+        raise ValueError(f"device={device}: CUDA is not available here (torch {torch.__version__}); use device=cpu")

@@ -1,0 +1,52 @@
+"""A user's mistake, for every command: one line naming the key or file, exit status 2, no traceback."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from lf_torchrl import analyze, bench, report
+
+
+def _one_line(err: str, tool: str, message: str) -> None:
+    lines = [line for line in err.strip().splitlines() if not line.startswith("\x1b")]  # torchrl's INFO lines
+    assert lines[-1].startswith(f"{tool}: error: ") and message in lines[-1], err[-1500:]
+    assert "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["env.view_radius=-1"], "env.view_radius=-1.0 is not allowed"),
+        (["experiment.seeds=0"], "experiment.seeds=0 is not allowed"),
+        (["device=cuda"], "device=cuda: CUDA is not available here"),
+        (["resume=/nowhere/run"], "/nowhere/run/checkpoint.pt: no checkpoint there"),
+    ],
+)
+def test_lf_train_user_errors(tmp_path: Path, args: list[str], message: str) -> None:
+    if "device=cuda" in args:
+        import torch
+
+        if torch.cuda.is_available():
+            pytest.skip("this machine has CUDA: the refusal is for machines without it")
+    cmd = [sys.executable, "-m", "lf_torchrl.train", "experiment=smoke", f"hydra.run.dir={tmp_path}/run", *args]
+    out = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 2
+    _one_line(out.stderr, "lf-train", message)
+
+
+@pytest.mark.parametrize(
+    ("main", "argv", "tool", "message"),
+    [
+        (analyze.main, ["run=/nowhere"], "lf-analyze", "/nowhere/checkpoint.pt: no checkpoint there"),
+        (analyze.main, ["games=3"], "lf-analyze", "usage: lf-analyze"),
+        (report.main, ["sweep=/nowhere"], "lf-report", "sweep=/nowhere: no run dir"),
+        (bench.main, ["train", "algo.precision=fp8"], "lf-bench", "algo.precision='fp8' is not allowed"),
+    ],
+)
+def test_other_commands_user_errors(main, argv: list[str], tool: str, message: str, capsys) -> None:
+    with pytest.raises(SystemExit) as exit_:
+        main(argv)
+    assert exit_.value.code == 2
+    _one_line(capsys.readouterr().err, tool, message)
