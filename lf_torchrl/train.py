@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import csv
 import json
+import signal
 import statistics
 import sys
 import time
@@ -100,6 +101,29 @@ def _torchrl_logger(cfg: DictConfig, run_dir: Path):
         raise ImportError(f"logger={backend} needs its package: pip install -e '.[{backend}]' ({err})") from None
 
 
+class Preemption:
+    """SIGTERM (what SLURM sends a preempted or timed-out job, and `kill`'s default) ends the run at the
+    end of the batch, after a checkpoint of every seed; the sweep rerun with `resume=auto` finishes it."""
+
+    def __init__(self) -> None:
+        self.signal: int | None = None
+        self._previous = None
+
+    def __enter__(self) -> Preemption:
+        try:
+            self._previous = signal.signal(signal.SIGTERM, self._note)
+        except ValueError:  # not the main thread (a launcher's worker thread): leave the default
+            self._previous = None
+        return self
+
+    def _note(self, signum: int, frame: object) -> None:
+        self.signal = signum
+
+    def __exit__(self, *exc: object) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGTERM, self._previous)
+
+
 def train(
     cfg: DictConfig, run_dirs: list[Path], seeds: list[int], resume_from: list[dict] | None = None
 ) -> list[dict] | None:
@@ -156,92 +180,102 @@ def train(
     start = time.perf_counter() - progress.wall_s
     timers = {"collect": 0.0, "update": 0.0}
     tick = time.perf_counter()
-    for batches_here, batch in enumerate(collector, start=1):
-        timers["collect"] += time.perf_counter() - tick
-        blocks = batch.select(*parts.stored_keys).reshape(M, -1)  # seed m's games are block m
-        for buffer, block in zip(parts.buffers, blocks.unbind(0), strict=True):
-            buffer.extend(block)
-        before = progress.frames // max_steps
-        progress.frames += frames_per_batch
-        progress.batches += 1
-        episodes = progress.frames // max_steps
+    with Preemption() as preempted:
+        for batches_here, batch in enumerate(collector, start=1):
+            timers["collect"] += time.perf_counter() - tick
+            blocks = batch.select(*parts.stored_keys).reshape(M, -1)  # seed m's games are block m
+            for buffer, block in zip(parts.buffers, blocks.unbind(0), strict=True):
+                buffer.extend(block)
+            before = progress.frames // max_steps
+            progress.frames += frames_per_batch
+            progress.batches += 1
+            episodes = progress.frames // max_steps
 
-        tick = time.perf_counter()
-        target = max(0, (progress.frames - algo.learning_starts) // algo.frames_per_update)
-        due = target - progress.updates - progress.skipped_updates
-        if due > 0 and len(parts.buffers[0]) < algo.learning_starts:  # resumed without a buffer: refill first
-            progress.skipped_updates += due
-            due = 0
-        losses = None
-        if due > 0:
-            # Every update due now draws from the same buffers, so one sampling call per seed serves them all.
-            for sample in sample_updates(parts.buffers, due, algo.batch_size).unbind(0):
-                losses = update(parts, sample, algo.grad_clip, algo.grad_clip_per_tensor)
-            progress.updates += due
-        timers["update"] += time.perf_counter() - tick
+            tick = time.perf_counter()
+            target = max(0, (progress.frames - algo.learning_starts) // algo.frames_per_update)
+            due = target - progress.updates - progress.skipped_updates
+            if due > 0 and len(parts.buffers[0]) < algo.learning_starts:  # resumed without a buffer: refill first
+                progress.skipped_updates += due
+                due = 0
+            losses = None
+            if due > 0:
+                # Every update due now draws from the same buffers, so one sampling call per seed serves them all.
+                for sample in sample_updates(parts.buffers, due, algo.batch_size).unbind(0):
+                    losses = update(parts, sample, algo.grad_clip, algo.grad_clip_per_tensor)
+                progress.updates += due
+            timers["update"] += time.perf_counter() - tick
 
-        captured = batch["next", "leader", "captured"].reshape(M, -1).sum(1) + batch[
-            "next", "followers", "captured"
-        ].reshape(M, -1).sum(1)
-        progress.wall_s = time.perf_counter() - start
-        common = {
-            "batch": progress.batches,
-            "episodes": episodes,
-            "frames": progress.frames,
-            "updates": progress.updates,
-            "wall_s": round(progress.wall_s, 3),
-            "frames_per_s": round(progress.frames * M / max(progress.wall_s, 1e-9), 1),
-            "in_curriculum": episodes <= cfg.curriculum.episodes,
-        }
-        per_seed = [
-            {**common, "train_captures_per_episode": c / (frames_per_batch / max_steps)} for c in captured.tolist()
-        ]
-        if losses is not None:
-            A = parts.loss.layout.n_agents
-            for key, values in (
-                ("loss_critic", losses["critic_loss_per_agent"].detach().view(M, A).sum(1)),
-                ("loss_actor", losses["actor_loss_per_agent"].detach().view(M, A).sum(1)),
-                ("q_mean", losses["q_mean_per_member"]),
-            ):
-                for row, v in zip(per_seed, values.tolist(), strict=True):
-                    row[key] = v
-        if eval_every and (episodes // eval_every > before // eval_every or episodes >= exp.episodes):
-            for row, stats in zip(
-                per_seed, block_capture_stats(parts.policy, parts.eval_env, TRAIN_EVAL_SEED), strict=True
-            ):
-                row.update({f"eval_{k}": stats[k] for k in EVAL_COLUMNS})
-        for m, row in enumerate(per_seed):
-            metrics[m].append(row)
-            if loggers[m] is not None:
-                for key, value in row.items():
-                    loggers[m].log_scalar(key, float(value), step=progress.frames)
-        cap_ep = statistics.fmean(r["train_captures_per_episode"] for r in per_seed)
-        bar.update(episodes - before)
-        bar.set_postfix(
-            cap_ep=f"{cap_ep:.2f}",
-            Lq=f"{per_seed[0].get('loss_critic', float('nan')):.3f}",
-            fps=f"{common['frames_per_s']:.0f}",
-            refresh=False,
-        )
-        if not tty and (episodes // line_every > before // line_every or episodes >= exp.episodes):
-            evaluated = [r["eval_captures_per_episode"] for r in per_seed if "eval_captures_per_episode" in r]
-            print(
-                f"[lf-train] {run_dirs[0].name}{f' (+{M - 1} seeds)' if M > 1 else ''}: episode {episodes:,}/"
-                f"{exp.episodes:,}, {progress.wall_s:.0f} s, {common['frames_per_s']:.0f} frames/s, "
-                f"training captures/episode {cap_ep:.2f}"
-                + (f", greedy {statistics.fmean(evaluated):.2f}" if evaluated else ""),
-                file=sys.stderr,
-                flush=True,
+            captured = batch["next", "leader", "captured"].reshape(M, -1).sum(1) + batch[
+                "next", "followers", "captured"
+            ].reshape(M, -1).sum(1)
+            progress.wall_s = time.perf_counter() - start
+            common = {
+                "batch": progress.batches,
+                "episodes": episodes,
+                "frames": progress.frames,
+                "updates": progress.updates,
+                "wall_s": round(progress.wall_s, 3),
+                "frames_per_s": round(progress.frames * M / max(progress.wall_s, 1e-9), 1),
+                "in_curriculum": episodes <= cfg.curriculum.episodes,
+            }
+            per_seed = [
+                {**common, "train_captures_per_episode": c / (frames_per_batch / max_steps)} for c in captured.tolist()
+            ]
+            if losses is not None:
+                A = parts.loss.layout.n_agents
+                for key, values in (
+                    ("loss_critic", losses["critic_loss_per_agent"].detach().view(M, A).sum(1)),
+                    ("loss_actor", losses["actor_loss_per_agent"].detach().view(M, A).sum(1)),
+                    ("q_mean", losses["q_mean_per_member"]),
+                ):
+                    for row, v in zip(per_seed, values.tolist(), strict=True):
+                        row[key] = v
+            if eval_every and (episodes // eval_every > before // eval_every or episodes >= exp.episodes):
+                for row, stats in zip(
+                    per_seed, block_capture_stats(parts.policy, parts.eval_env, TRAIN_EVAL_SEED), strict=True
+                ):
+                    row.update({f"eval_{k}": stats[k] for k in EVAL_COLUMNS})
+            for m, row in enumerate(per_seed):
+                metrics[m].append(row)
+                if loggers[m] is not None:
+                    for key, value in row.items():
+                        loggers[m].log_scalar(key, float(value), step=progress.frames)
+            cap_ep = statistics.fmean(r["train_captures_per_episode"] for r in per_seed)
+            bar.update(episodes - before)
+            bar.set_postfix(
+                cap_ep=f"{cap_ep:.2f}",
+                Lq=f"{per_seed[0].get('loss_critic', float('nan')):.3f}",
+                fps=f"{common['frames_per_s']:.0f}",
+                refresh=False,
             )
+            if not tty and (episodes // line_every > before // line_every or episodes >= exp.episodes):
+                evaluated = [r["eval_captures_per_episode"] for r in per_seed if "eval_captures_per_episode" in r]
+                print(
+                    f"[lf-train] {run_dirs[0].name}{f' (+{M - 1} seeds)' if M > 1 else ''}: episode {episodes:,}/"
+                    f"{exp.episodes:,}, {progress.wall_s:.0f} s, {common['frames_per_s']:.0f} frames/s, "
+                    f"training captures/episode {cap_ep:.2f}"
+                    + (f", greedy {statistics.fmean(evaluated):.2f}" if evaluated else ""),
+                    file=sys.stderr,
+                    flush=True,
+                )
 
-        stopping = exp.stop_after_batches and batches_here >= exp.stop_after_batches and episodes < exp.episodes
-        if episodes // ckpt_every > before // ckpt_every or episodes >= exp.episodes or stopping:
-            checkpoint.save_checkpoints(ckpt_paths, cfg, parts, progress, [m.rows for m in metrics])
-        if stopping:
-            bar.close()
-            collector.shutdown()
-            return None
-        tick = time.perf_counter()
+            stopping = exp.stop_after_batches and batches_here >= exp.stop_after_batches and episodes < exp.episodes
+            stopping = stopping or (preempted.signal is not None and episodes < exp.episodes)
+            if episodes // ckpt_every > before // ckpt_every or episodes >= exp.episodes or stopping:
+                checkpoint.save_checkpoints(ckpt_paths, cfg, parts, progress, [m.rows for m in metrics])
+            if stopping:
+                bar.close()
+                collector.shutdown()
+                if preempted.signal is not None:
+                    print(
+                        f"[lf-train] {signal.Signals(preempted.signal).name}: checkpointed at episode {episodes:,} "
+                        f"({', '.join(str(d) for d in run_dirs)}); rerun with resume=auto to finish",
+                        file=sys.stderr,
+                        flush=True,
+                    )
+                    raise SystemExit(128 + preempted.signal)
+                return None
+            tick = time.perf_counter()
     bar.close()
     collector.shutdown()
 

@@ -1,0 +1,75 @@
+"""Sweeps beyond one process: submitit's executor, and a job preempted (SIGTERM, SIGKILL) then rerun."""
+
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+from test_train import TINY, _cfg
+
+from lf_torchrl import checkpoint
+from lf_torchrl.train import run
+
+LONG = ["experiment.episodes=200"]  # 100 batches: time to be interrupted
+
+
+def _start(run_dir: Path, cwd: Path) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", "lf_torchrl.train", *TINY, *LONG, "threads=1", f"hydra.run.dir={run_dir}"]
+    return subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+
+def _wait_for(path: Path, proc: subprocess.Popen, rows: int = 0) -> None:
+    deadline = time.time() + 240
+    while time.time() < deadline and proc.poll() is None:
+        if path.is_file() and (not rows or len(path.read_text().splitlines()) > rows):
+            return
+        time.sleep(0.05)
+    raise AssertionError(f"{path} did not appear (process returned {proc.poll()})")
+
+
+def _same_params(a: Path, b: Path) -> None:
+    pa, pb = (checkpoint.load(p / "checkpoint.pt")["loss"] for p in (a, b))
+    assert all(torch.equal(pa[k], pb[k]) for k in pa)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
+def test_a_preempted_job_rerun_with_resume_auto_ends_as_if_never_stopped(tmp_path: Path, sig: int) -> None:
+    straight = tmp_path / "straight"
+    run(_cfg(*LONG, "threads=1"), straight)
+    cut = tmp_path / "cut"
+    proc = _start(cut, tmp_path)
+    _wait_for(cut / "checkpoint.pt", proc)
+    _wait_for(cut / "metrics.csv", proc, rows=12)  # past the first checkpoints, updates running
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=120)
+    assert not (cut / "summary.json").exists()
+    if sig == signal.SIGTERM:  # a last checkpoint at the end of the batch, then exit 128 + 15
+        assert proc.returncode == 143 and "SIGTERM: checkpointed at episode" in err
+        at = checkpoint.load(cut / "checkpoint.pt")["progress"]["batches"]
+        assert at == len((cut / "metrics.csv").read_text().splitlines()) - 1  # nothing after it was lost
+    else:
+        assert proc.returncode == -signal.SIGKILL
+    summary = run(_cfg(*LONG, "threads=1", "resume=auto"), cut)
+    assert summary["episodes"] == 200
+    _same_params(straight, cut)  # experiment.save_buffer=true: the rerun is bit-identical
+
+
+def test_submitit_local_sweep_and_its_rerun(tmp_path: Path) -> None:
+    """submitit's local executor: the same job pickling and result collection as SLURM."""
+    sweep = tmp_path / "sweep"
+    args = ["-m", *TINY, "experiment.episodes=8", "hydra/launcher=submitit_local", "hydra.launcher.timeout_min=10"]
+    args += ["threads=1", "seed=0,1", "resume=auto", f"hydra.sweep.dir={sweep}"]
+    cmd = [sys.executable, "-m", "lf_torchrl.train", *args]
+    first = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert first.returncode == 0, first.stderr[-2000:]
+    summaries = sorted(sweep.glob("*/summary.json"))
+    assert [p.parent.name for p in summaries] == ["case1_maddpg_seed0", "case1_maddpg_seed1"]
+    stamps = [p.stat().st_mtime_ns for p in summaries]
+    again = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert [p.stat().st_mtime_ns for p in summaries] == stamps  # both skipped, not retrained
+    logs = "".join(p.read_text() for p in (sweep / ".submitit").rglob("*_log.err"))
+    assert logs.count("is finished; skipping") == 2
