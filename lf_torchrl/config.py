@@ -7,6 +7,7 @@ Value checks (a negative radius, zero followers) run when the env is built from 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -106,9 +107,16 @@ def register_configs() -> None:
     cs.store(group="algo", name="algo_schema", node=AlgoConfig)
     cs.store(group="experiment", name="experiment_schema", node=ExperimentConfig)
     cs.store(group="logger", name="logger_schema", node=LoggerConfig)
-    if not OmegaConf.has_resolver("reading_dir"):
+    resolvers = {
         # Run dirs of a reading other than the paper's sit in a folder named for it: <reading>/<run>.
-        OmegaConf.register_new_resolver("reading_dir", lambda name: "" if name == "paper" else f"{name}/")
+        "reading_dir": lambda name: "" if name == "paper" else f"{name}/",
+        # conf/hydra/launcher/slurm.yaml: CPUs = threads (0, torch's default, asks for 2); memory for the buffers.
+        "slurm_cpus": lambda threads: int(threads) if int(threads) > 0 else 2,
+        "slurm_mem_gb": lambda seeds: 2 + math.ceil(0.85 * 1.074 * int(seeds)),
+    }
+    for name, fn in resolvers.items():
+        if not OmegaConf.has_resolver(name):
+            OmegaConf.register_new_resolver(name, fn)
 
 
 def resolve_defaults(cfg: DictConfig) -> DictConfig:

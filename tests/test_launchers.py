@@ -1,8 +1,11 @@
 """Sweeps beyond one process: submitit's executor, and a job preempted (SIGTERM, SIGKILL) then rerun."""
 
+import os
+import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -73,3 +76,58 @@ def test_submitit_local_sweep_and_its_rerun(tmp_path: Path) -> None:
     assert [p.stat().st_mtime_ns for p in summaries] == stamps  # both skipped, not retrained
     logs = "".join(p.read_text() for p in (sweep / ".submitit").rglob("*_log.err"))
     assert logs.count("is finished; skipping") == 2
+
+
+def test_slurm_preset_sizes_the_job_from_the_run() -> None:
+    from hydra import compose, initialize_config_dir
+
+    from lf_torchrl.config import CONF_DIR
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(
+            config_name="config",
+            overrides=["hydra/launcher=slurm", "threads=4", "experiment.seeds=10", "hydra.launcher.partition=p"],
+            return_hydra_config=True,
+        )
+        default = compose(config_name="config", overrides=["hydra/launcher=slurm"], return_hydra_config=True)
+    launcher = cfg.hydra.launcher
+    assert launcher._target_.endswith("SlurmLauncher") and launcher.partition == "p"
+    assert launcher.cpus_per_task == 4 and launcher.mem_gb == 12 and launcher.timeout_min == 60
+    assert default.hydra.launcher.cpus_per_task == 2 and default.hydra.launcher.mem_gb == 3
+
+
+def test_ray_launcher_on_a_local_cluster(tmp_path: Path) -> None:
+    """A Ray head with 2 CPUs started here, the sweep's two runs sent to it, the cluster stopped after."""
+    ray = Path(sys.executable).with_name("ray")
+    short = tempfile.mkdtemp(prefix="ray")  # Ray's unix sockets live here: pytest's tmp_path is too long a path
+    env = {**os.environ, "RAY_TMPDIR": short}
+    start = subprocess.run(
+        [str(ray), "start", "--head", "--node-ip-address=127.0.0.1", "--num-cpus=2", "--include-dashboard=false"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
+    assert start.returncode == 0, start.stderr[-2000:]
+    try:
+        sweep = tmp_path / "sweep"
+        args = ["-m", *TINY, "experiment.episodes=8", "hydra/launcher=ray", "+hydra.launcher.ray.init.address=auto"]
+        # hydra-ray-launcher 1.2.2 sets object_store_memory unless given, and ray 2.61 refuses it for a cluster
+        # that is already running: None is ray.init's own default.
+        args.append("+hydra.launcher.ray.init.object_store_memory=null")
+        args += ["threads=1", "seed=0,1", f"hydra.sweep.dir={sweep}"]
+        out = subprocess.run(
+            [sys.executable, "-m", "lf_torchrl.train", *args],
+            cwd=tmp_path,
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
+        assert out.returncode == 0, out.stderr[-3000:]
+        summaries = sorted(sweep.glob("*/summary.json"))
+        assert [p.parent.name for p in summaries] == ["case1_maddpg_seed0", "case1_maddpg_seed1"]
+        assert "case1_maddpg_seed1: episode 8/8" in out.stderr  # the workers' progress comes back
+    finally:
+        subprocess.run([str(ray), "stop", "--force"], env=env, capture_output=True, timeout=120)
+        shutil.rmtree(short, ignore_errors=True)
