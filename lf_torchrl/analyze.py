@@ -214,11 +214,11 @@ def analyze_run(run_dir: Path, games: int = 1000, seed: int = EVAL_SEED) -> dict
     from omegaconf import OmegaConf
 
     from lf_torchrl import checkpoint
-    from lf_torchrl.config import saved_config
+    from lf_torchrl.config import runnable_here, saved_config
     from lf_torchrl.learner import build
 
     payload = checkpoint.load(run_dir / checkpoint.CHECKPOINT)
-    cfg = saved_config(payload["config"])
+    cfg = runnable_here(saved_config(payload["config"]), "lf-analyze")
     cfg.experiment.eval_games = 1
     parts = build(cfg)
     parts.loss.load_state_dict(payload["loss"])

@@ -139,6 +139,18 @@ def saved_config(config: dict) -> DictConfig:
     return OmegaConf.merge(OmegaConf.structured(Config), config)
 
 
+def runnable_here(cfg: DictConfig, tool: str) -> DictConfig:
+    """A stored run's config with its device kept if this machine has it, else the CPU (said on stderr)."""
+    import sys
+
+    import torch
+
+    if str(cfg.device).startswith("cuda") and not torch.cuda.is_available():
+        print(f"[{tool}] the run was trained on {cfg.device}; this machine has no CUDA: using the CPU", file=sys.stderr)
+        cfg.device = "cpu"
+    return cfg
+
+
 def make_env(cfg: DictConfig, num_envs: int | None = None, **overrides: Any) -> LeaderFollowerEnv:
     """The env a composed config describes; `num_envs` and env kwargs may be overridden."""
     kwargs = {

@@ -20,7 +20,7 @@ import torch
 from lf_torchrl import checkpoint
 from lf_torchrl.captures import RandomPolicy, capture_stats
 from lf_torchrl.cli import user_errors
-from lf_torchrl.config import saved_config
+from lf_torchrl.config import runnable_here, saved_config
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 from lf_torchrl.learner import build
 
@@ -30,7 +30,7 @@ EVAL_SEED = 20_190_701  # the evaluation games: the same for every run and basel
 def evaluate_run(run_dir: Path, episodes: int = 2000, seed: int = EVAL_SEED, record: int = 4) -> dict:
     """eval.json of one run: the final checkpoint's greedy policy, random predators, the untrained actors."""
     payload = checkpoint.load(run_dir / checkpoint.CHECKPOINT)
-    cfg = saved_config(payload["config"])
+    cfg = runnable_here(saved_config(payload["config"]), "lf-evaluate")
     cfg.experiment.eval_games = 1  # build() makes a small in-training eval env we do not use
     untrained = build(cfg)  # seeded as the run was: its initial actors
     trained = build(cfg)

@@ -345,6 +345,7 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | list[dict | None] | None:
         saved = saved_config(payload["config"])
         saved.resume = None
         saved.experiment.stop_after_batches = cfg.experiment.stop_after_batches
+        saved.device = cfg.device  # the process's, not the run's: a CUDA run resumes on the CPU with device=cpu
         out = train(saved, [run_dir], [saved.seed], resume_from=[payload])
         return None if out is None else out[0]
     seeds, dirs = population(cfg), seed_dirs(run_dir, cfg)

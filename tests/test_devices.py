@@ -1,0 +1,42 @@
+"""The GPU path: every test runs on each available device (the CPU always, CUDA where there is one)."""
+
+from pathlib import Path
+
+import pytest
+import torch
+from test_train import _cfg
+
+from lf_torchrl import checkpoint
+from lf_torchrl.env.leader_follower import LeaderFollowerEnv
+from lf_torchrl.evaluate import evaluate_run
+from lf_torchrl.train import run
+
+DEVICES = ["cpu"] + (["cuda"] if torch.cuda.is_available() else [])
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_env_on_the_device_equals_the_env_on_the_cpu(device: str) -> None:
+    """Same seed, same actions: positions agree to 1e-5 over two episodes (float32 kernels differ in the
+    last bits between devices; contacts amplify that only slowly over 100 steps)."""
+    envs = [LeaderFollowerEnv(reward="case2", num_envs=64, seed=5, device=d) for d in ("cpu", device)]
+    tds = [env.reset() for env in envs]
+    assert torch.equal(envs[0].positions, envs[1].positions.cpu())  # the generator draws the same games
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(100):
+        action = envs[0].rand_action(tds[0])
+        action["leader", "action"] = torch.rand(64, 1, 2, generator=gen) * 2 - 1
+        action["followers", "action"] = torch.rand(64, 3, 2, generator=gen) * 2 - 1
+        _, tds[0] = envs[0].step_and_maybe_reset(action)
+        _, tds[1] = envs[1].step_and_maybe_reset(action.to(device))
+        assert torch.allclose(envs[0].positions, envs[1].positions.cpu(), atol=1e-5)
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_a_run_on_the_device_resumes_and_evaluates_on_the_cpu(tmp_path: Path, device: str) -> None:
+    cut = tmp_path / "cut"
+    assert run(_cfg(f"device={device}", "experiment.stop_after_batches=4"), cut) is None
+    assert checkpoint.load(cut / "checkpoint.pt")["config"]["device"] == device
+    summary = run(_cfg("device=cpu", f"resume={cut}"), tmp_path / "ignored")  # continued on the CPU
+    assert summary["episodes"] == 16
+    result = evaluate_run(cut, episodes=20)
+    assert result["trained"]["episodes"] == 20 and result["trained_episodes"] == 16
