@@ -79,6 +79,8 @@ def load_runs(sweep: Path, algo: str | None = "maddpg", nested: bool = False) ->
                 run.eval = json.loads(eval_path.read_text())
                 done = json.loads(summary.read_text())
                 finished, run.wall_s = done.get("episodes"), done.get("wall_s")
+                if run.wall_s is not None:  # seeds trained together share one loop: each its share of it
+                    run.wall_s /= len(done.get("trained_with_seeds") or [run.seed])
             except json.JSONDecodeError as err:
                 run.problem = f"eval.json or summary.json unreadable ({err})"
             else:
