@@ -27,14 +27,31 @@ from lf_torchrl.learner import build
 EVAL_SEED = 20_190_701  # the evaluation games: the same for every run and baseline
 
 
-def evaluate_run(run_dir: Path, episodes: int = 2000, seed: int = EVAL_SEED, record: int = 4) -> dict:
-    """eval.json of one run: the final checkpoint's greedy policy, random predators, the untrained actors."""
+def load_trained(run_dir: Path, tool: str = "lf-evaluate"):
+    """A run's config, its checkpoint and its parts with the trained weights loaded."""
     payload = checkpoint.load(run_dir / checkpoint.CHECKPOINT)
-    cfg = runnable_here(saved_config(payload["config"]), "lf-evaluate")
+    cfg = runnable_here(saved_config(payload["config"]), tool)
     cfg.experiment.eval_games = 1  # build() makes a small in-training eval env we do not use
-    untrained = build(cfg)  # seeded as the run was: its initial actors
     trained = build(cfg)
     trained.loss.load_state_dict(payload["loss"])
+    return cfg, payload, trained
+
+
+def video_run(run_dir: Path, games: int, seed: int = EVAL_SEED, random: bool = False) -> Path:
+    """`<run>/episodes.gif`: `games` greedy evaluation episodes of the trained run (and random predators)."""
+    from lf_torchrl.video import write_gif
+
+    cfg, _, trained = load_trained(run_dir)
+    env = LeaderFollowerEnv(cfg.env, cfg.reward, 0, num_envs=games, device=cfg.device, seed=seed)
+    path = run_dir / "episodes.gif"
+    write_gif(path, trained.policy, env, seed, f"{cfg.reward.name} seed {cfg.seed}", random)
+    return path
+
+
+def evaluate_run(run_dir: Path, episodes: int = 2000, seed: int = EVAL_SEED, record: int = 4) -> dict:
+    """eval.json of one run: the final checkpoint's greedy policy, random predators, the untrained actors."""
+    cfg, payload, trained = load_trained(run_dir)
+    untrained = build(cfg)  # seeded as the run was: its initial actors
     env = LeaderFollowerEnv(cfg.env, cfg.reward, 0, num_envs=episodes, device=cfg.device, seed=seed)
     start = time.perf_counter()
     result = {
@@ -79,13 +96,19 @@ def finished_runs(sweep: Path, tool: str) -> list[Path]:
 
 @user_errors("lf-evaluate")
 def main(argv: list[str] | None = None) -> None:
-    """`lf-evaluate run=<dir> | sweep=<dir> [episodes=2000] [seed=...]`."""
+    """`lf-evaluate run=<dir> | sweep=<dir> [episodes=2000] [seed=...]`; `run=<dir> video=K [beside_random=1]`."""
     args = dict(a.split("=", 1) for a in (sys.argv[1:] if argv is None else argv) if "=" in a)
-    unknown = set(args) - {"run", "sweep", "episodes", "seed"}
-    if unknown or not ({"run", "sweep"} & set(args)):
+    unknown = set(args) - {"run", "sweep", "episodes", "seed", "video", "beside_random"}
+    if unknown or not ({"run", "sweep"} & set(args)) or ("video" in args and "run" not in args):
         raise ValueError(
-            f"usage: lf-evaluate run=<run dir> | sweep=<sweep dir> [episodes=N] [seed=S]; got {unknown or args}"
+            "usage: lf-evaluate run=<run dir> | sweep=<sweep dir> [episodes=N] [seed=S], or "
+            f"lf-evaluate run=<run dir> video=K [beside_random=1]; got {unknown or args}"
         )
+    if "video" in args:
+        seed, beside = int(args.get("seed", EVAL_SEED)), args.get("beside_random") == "1"
+        path = video_run(Path(args["run"]), int(args["video"]), seed, beside)
+        print(f"{path}: {int(args['video'])} greedy episodes, {path.stat().st_size / 1e6:.2f} MB", file=sys.stderr)
+        return
     runs = [Path(args["run"])] if "run" in args else finished_runs(Path(args["sweep"]), "lf-evaluate")
     if not runs:
         raise FileNotFoundError(f"sweep={args['sweep']}: no finished run (summary.json and checkpoint.pt) under it")

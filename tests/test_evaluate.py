@@ -102,3 +102,23 @@ def test_random_baseline_is_reproducible(trained_run: Path) -> None:
     a = evaluate_run(trained_run, episodes=20)["random"]
     torch.manual_seed(456)  # whatever the global generator holds, the baseline is drawn from the eval seed
     assert evaluate_run(trained_run, episodes=20)["random"] == a
+
+
+def test_video_of_greedy_episodes(trained_run: Path) -> None:
+    from PIL import Image
+
+    from lf_torchrl.env.leader_follower import COMMANDS
+    from lf_torchrl.evaluate import load_trained
+    from lf_torchrl.video import write_gif
+
+    main([f"run={trained_run}", "video=2", "beside_random=1"])
+    with Image.open(trained_run / "episodes.gif") as gif:
+        assert gif.n_frames == 2 * 50  # two games of 50 steps, one after the other
+        assert gif.size[0] > 1.5 * gif.size[1]  # trained and random side by side
+    cfg, _, parts = load_trained(trained_run)
+    env = LeaderFollowerEnv(cfg.env, cfg.reward, 0, num_envs=1, seed=3)
+    captions = write_gif(trained_run / "one.gif", parts.policy, env, 3, "case1")
+    assert len(captions) == 50 and captions[0].startswith("game 1/1, step  1  leader says ")
+    assert all(any(f'"{c}"' in text for c in COMMANDS) for text in captions)  # the command in words
+    assert captions[-1].split("captures: ")[1].startswith("leader ")
+    assert (trained_run / "one.gif").stat().st_size < 1_000_000
