@@ -144,11 +144,14 @@ def round_flops(layout: JointLayout, hidden: tuple[int, ...], batch: int, centra
     return {"forward": forward, "backward": critic_bwd + through_critic + actor_bwd}
 
 
-def matmul_shapes(layout: JointLayout, hidden: tuple[int, ...], batch: int, members: int) -> list[tuple[int, ...]]:
+def matmul_shapes(
+    layout: JointLayout, hidden: tuple[int, ...], batch: int, members: int, centralised: bool = True
+) -> list[tuple[int, ...]]:
     """The (batch, m, k, n) of every bmm in a round's forward pass (backward shapes are their transposes)."""
     A = layout.n_agents * members
     actor = [layout.max_obs, *hidden, layout.max_act]
-    critic = [layout.joint_obs + layout.joint_act, *hidden, 1]
+    width = layout.joint_obs + layout.joint_act if centralised else layout.max_obs + layout.max_act
+    critic = [width, *hidden, 1]
     return [(A, batch, i, o) for dims in (actor, critic) for i, o in itertools.pairwise(dims)]
 
 
@@ -265,10 +268,11 @@ def train_benchmark(args: argparse.Namespace) -> dict:
     hidden, batch = tuple(cfg.algo.hidden), cfg.algo.batch_size
     flops = round_flops(layout, hidden, batch, cfg.algo.centralised)
     seed_flops = flops["forward"] + flops["backward"]
+    central = cfg.algo.centralised
     limit = {
-        "1_fp32": bmm_rate(matmul_shapes(layout, hidden, batch, 1), torch.float32, args.device),
-        f"{S}_fp32": bmm_rate(matmul_shapes(layout, hidden, batch, S), torch.float32, args.device),
-        f"{S}_bf16": bmm_rate(matmul_shapes(layout, hidden, batch, S), torch.bfloat16, args.device),
+        "1_fp32": bmm_rate(matmul_shapes(layout, hidden, batch, 1, central), torch.float32, args.device),
+        f"{S}_fp32": bmm_rate(matmul_shapes(layout, hidden, batch, S, central), torch.float32, args.device),
+        f"{S}_bf16": bmm_rate(matmul_shapes(layout, hidden, batch, S, central), torch.bfloat16, args.device),
     }
     result: dict = {
         "benchmark": "train",

@@ -4,6 +4,7 @@ corrupt or foreign; `save_checkpoints` / `restore` move a run's whole state in a
 from __future__ import annotations
 
 import copy
+import hashlib
 import os
 import random
 import sys
@@ -33,10 +34,20 @@ class CheckpointError(RuntimeError):
 
 def save(path: Path, payload: dict[str, Any]) -> None:
     """Write `payload` to `path` via a temporary file and a rename, so a crash never leaves half a file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save({"format": FORMAT, **payload}, tmp)
-    os.replace(tmp, path)
+    save_all([(path, payload)])
+
+
+def save_all(items: list[tuple[Path, dict[str, Any]]]) -> None:
+    """Write every file to a temporary first and rename them all after: a kill while writing (seconds)
+    leaves every seed at the previous checkpoint, not some seeds ahead of others."""
+    tmps = []
+    for path, payload in items:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(path.name + ".tmp")
+        torch.save({"format": FORMAT, **payload}, tmp)
+        tmps.append((tmp, path))
+    for tmp, path in tmps:
+        os.replace(tmp, path)
 
 
 def load(path: Path) -> dict[str, Any]:
@@ -138,6 +149,7 @@ def save_checkpoints(
     """One checkpoint per seed, each exactly what a run of that seed alone would write."""
     M = len(parts.seeds)
     loss, actor_opt, critic_opt = parts.loss.state_dict(), parts.actor_opt.state_dict(), parts.critic_opt.state_dict()
+    items = []
     for m, (path, seed) in enumerate(zip(paths, parts.seeds, strict=True)):
         payload = {
             "config": OmegaConf.to_container(seed_config(cfg, seed), resolve=True),
@@ -151,7 +163,8 @@ def save_checkpoints(
         }
         if cfg.experiment.save_buffer:
             payload["buffer"] = parts.buffers[m].state_dict()
-        save(path, payload)
+        items.append((path, payload))
+    save_all(items)
 
 
 def restore(
@@ -171,7 +184,10 @@ def restore(
         raise CheckpointError(f"{paths[0]}: weights do not fit this run's models ({err})") from None
     for path, payload, buffer, gen in zip(paths, payloads, parts.buffers, parts.generators, strict=True):
         if "buffer" in payload:
-            buffer.load_state_dict(to_device(payload["buffer"], parts.env.device))
+            # Without its generator state: that is the seed's learner generator, restored by the caller (a
+            # CUDA generator's state would not even load on a machine without CUDA).
+            state = {k: v for k, v in payload["buffer"].items() if k != "_rng"}
+            buffer.load_state_dict(to_device(state, parts.env.device))
         else:
             print(
                 f"[lf-train] {path} has no replay buffer (experiment.save_buffer=false): refilling "
@@ -180,6 +196,19 @@ def restore(
             )
         buffer.set_rng(gen)  # loading a buffer installs a generator of its own; the seed's learner one is shared
     return Progress(**payloads[0]["progress"]), [list(p["metrics"]) for p in payloads]
+
+
+def set_generator_state(gen: torch.Generator, state: torch.Tensor, what: str) -> bool:
+    """Restore `gen`; a state from another kind of device (CUDA's Philox vs the CPU's Mersenne twister)
+    cannot be, so `gen` is seeded from it instead (deterministic, not the same stream). True if exact."""
+    try:
+        gen.set_state(state)
+        return True
+    except RuntimeError:
+        digest = hashlib.sha256(state.cpu().numpy().tobytes()).digest()
+        gen.manual_seed(int.from_bytes(digest[:8], "little") >> 1)
+        print(f"[lf-torchrl] {what}: a generator state of another device type; reseeded from it", file=sys.stderr)
+        return False
 
 
 def to_device(state: Any, device: torch.device) -> Any:

@@ -14,6 +14,7 @@ from collections.abc import Callable
 from typing import Any
 
 USER_ERRORS = (ValueError, FileNotFoundError, NotADirectoryError, MemoryError, ImportError)
+FAILED_JOBS: list[str] = []  # user errors of this process's sweep jobs, which must not end the sweep
 
 
 def _is_user_error(err: BaseException) -> bool:
@@ -34,12 +35,42 @@ def user_errors(tool: str) -> Callable:
                 debug = os.environ.get("HYDRA_FULL_ERROR") == "1" or os.environ.get("LF_DEBUG") == "1"
                 if debug or not _is_user_error(err):
                     raise
+                job = _sweep_job()
+                if job is not None:  # one refused job of a sweep: said, counted, and the sweep goes on
+                    print(f"{tool}: error: job {job}: {err}", file=sys.stderr)
+                    FAILED_JOBS.append(job)
+                    return None
                 print(f"{tool}: error: {err}", file=sys.stderr)
                 raise SystemExit(2) from None
 
         return inner
 
     return wrap
+
+
+def _sweep_job() -> str | None:
+    """The overrides of the running Hydra multirun job, or None outside one."""
+    if "hydra" not in sys.modules:
+        return None
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    if not HydraConfig.initialized() or HydraConfig.get().mode != RunMode.MULTIRUN:
+        return None
+    return " ".join(HydraConfig.get().overrides.task)
+
+
+def exit_2_if_a_job_failed(main: Callable[[], None]) -> Callable[[], None]:
+    """A console entry point for a Hydra app: exit status 2 after a sweep in which a job was refused."""
+
+    @functools.wraps(main)
+    def cli() -> None:
+        main()
+        if FAILED_JOBS:
+            print(f"{len(FAILED_JOBS)} job(s) refused: {'; '.join(FAILED_JOBS)}", file=sys.stderr)
+            raise SystemExit(2)
+
+    return cli
 
 
 def require_device(device: str) -> None:

@@ -110,9 +110,9 @@ def register_configs() -> None:
     resolvers = {
         # Run dirs of a reading other than the paper's sit in a folder named for it: <reading>/<run>.
         "reading_dir": lambda name: "" if name == "paper" else f"{name}/",
-        # conf/hydra/launcher/slurm.yaml: CPUs = threads (0, torch's default, asks for 2); memory for the buffers.
+        # conf/hydra/launcher/slurm.yaml: CPUs = threads (0, torch's default, asks for 2); GB for the buffers.
         "slurm_cpus": lambda threads: int(threads) if int(threads) > 0 else 2,
-        "slurm_mem_gb": lambda seeds: 2 + math.ceil(0.85 * 1.074 * int(seeds)),
+        "slurm_mem_gb": lambda seeds, size: 2 + math.ceil(0.913 * int(seeds) * int(size) / 1e6),  # 0.85 GiB / 1e6
     }
     for name, fn in resolvers.items():
         if not OmegaConf.has_resolver(name):

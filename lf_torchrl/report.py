@@ -58,6 +58,8 @@ def load_runs(sweep: Path, algo: str | None = "maddpg", nested: bool = False) ->
     """
     runs = []
     for cfg_path in sorted(sweep.glob("**/config.yaml" if nested else "*/config.yaml")):
+        if any(part.startswith(".") for part in cfg_path.relative_to(sweep).parts):
+            continue  # Hydra's own <run>/.hydra/config.yaml
         cfg = yaml.safe_load(cfg_path.read_text())
         run = Run(
             cfg_path.parent,
@@ -512,7 +514,8 @@ def main(argv: list[str] | None = None) -> None:
                 file=sys.stderr,
             )
         return
-    if "paper" in args or any(sweep.glob("*/*/config.yaml")):  # readings nest: <reading>/<run>
+    nested = any(not p.parent.name.startswith(".") for p in sweep.glob("*/*/config.yaml"))  # <reading>/<run>
+    if "paper" in args or nested:
         from lf_torchrl.sensitivity import sensitivity_report
 
         paper = Path(args["paper"]) if "paper" in args else None

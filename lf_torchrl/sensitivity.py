@@ -115,7 +115,8 @@ def results_md(sweep: Path, columns: dict[str, list[Run]], tested: dict[str, dic
         "",
         "Each column is one reading of what the paper leaves open (SPEC §8), MADDPG, the full protocol "
         "(45,000 episodes, 100,000 greedy steps); `iddpg` is the paper reading with decentralised critics. "
-        "A cell: the verdict after Holm's correction over the column's seven claims, the Holm-adjusted "
+        "A cell: the verdict after Holm's correction over the claims the column can test (a claim whose "
+        "settings have no runs is n/a and not counted: the family size is in the last row), the Holm-adjusted "
         "one-sided p, and the effect with its 95% CI (difference in captures per 100k steps, or the share).",
         "",
         "Under `respawn` and `respawn_narrow` a capture moves the prey to a random point, so captures are "
@@ -129,6 +130,8 @@ def results_md(sweep: Path, columns: dict[str, list[Run]], tested: dict[str, dic
     ]
     for i, claim in enumerate(tested[cols[0]]["claims"]):
         lines.append(f"| {claim['claim']} | " + " | ".join(_cell(tested[c]["claims"][i]) for c in cols) + " |")
+    family = (sum(not math.isnan(x["p"]) for x in tested[c]["claims"]) for c in cols)
+    lines.append("| claims tested (Holm family) | " + " | ".join(str(n) for n in family) + " |")
     lines += ["", "Seeds per setting (case1 / case2 / case3 / non-COM):", ""]
     for c in cols:
         seeds = " / ".join(str(len(tested[c]["table"][s]["seeds"])) for s in SETTINGS)

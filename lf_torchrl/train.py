@@ -35,7 +35,7 @@ from tqdm import tqdm
 from lf_torchrl import checkpoint
 from lf_torchrl.agents.maddpg import PRECISIONS
 from lf_torchrl.captures import block_capture_stats
-from lf_torchrl.cli import require_device, user_errors
+from lf_torchrl.cli import exit_2_if_a_job_failed, require_device, user_errors
 from lf_torchrl.config import CONF_DIR, register_configs, resolve_defaults, saved_config
 from lf_torchrl.learner import (
     TRAIN_EVAL_SEED,
@@ -168,8 +168,8 @@ def train(
         parts.env.load_game_state([p["env"] for p in resume_from])
         collector._carrier = parts.env.observe()  # TorchRL's collector cannot restore its carrier (the live obs)
         checkpoint.set_rng_state(resume_from[0]["rng"])
-        for gen, payload in zip(parts.generators, resume_from, strict=True):  # after the collector's trial call
-            gen.set_state(payload["rng"]["learner"])
+        for gen, payload, d in zip(parts.generators, resume_from, run_dirs, strict=True):  # after the trial call
+            checkpoint.set_generator_state(gen, payload["rng"]["learner"], f"{d}: learner")
     metrics = [MetricsCSV(d / "metrics.csv", r) for d, r in zip(run_dirs, rows, strict=True)]
 
     eval_every, ckpt_every = exp.eval_every_episodes, max(exp.checkpoint_every_episodes, 1)
@@ -385,5 +385,8 @@ def main(cfg: DictConfig) -> None:
     run(cfg, Path(HydraConfig.get().runtime.output_dir))
 
 
+cli = exit_2_if_a_job_failed(main)  # the lf-train console script
+
+
 if __name__ == "__main__":
-    main()
+    cli()

@@ -50,3 +50,19 @@ def test_other_commands_user_errors(main, argv: list[str], tool: str, message: s
         main(argv)
     assert exit_.value.code == 2
     _one_line(capsys.readouterr().err, tool, message)
+
+
+def test_a_refused_job_does_not_end_the_sweep(tmp_path: Path) -> None:
+    """prose_case3 reads case 3 only: its case1 job is refused in one line, the case3 job still runs."""
+    from test_train import TINY
+
+    sweep = tmp_path / "sweep"
+    args = ["-m", *TINY, "experiment.episodes=8", "reading=prose_case3", "reward=case1,case3"]
+    args.append(f"hydra.sweep.dir={sweep}")
+    out = subprocess.run(
+        [sys.executable, "-m", "lf_torchrl.train", *args], cwd=tmp_path, capture_output=True, text=True, timeout=300
+    )
+    assert out.returncode == 2
+    assert "lf-train: error: job " in out.stderr and "reading=prose_case3 reads reward=case3 only" in out.stderr
+    assert (sweep / "prose_case3" / "case3_maddpg_seed0" / "summary.json").is_file()
+    assert "1 job(s) refused" in out.stderr and "Traceback" not in out.stderr

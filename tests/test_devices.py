@@ -16,19 +16,21 @@ DEVICES = ["cpu"] + (["cuda"] if torch.cuda.is_available() else [])
 
 @pytest.mark.parametrize("device", DEVICES)
 def test_env_on_the_device_equals_the_env_on_the_cpu(device: str) -> None:
-    """Same seed, same actions: positions agree to 1e-5 over two episodes (float32 kernels differ in the
-    last bits between devices; contacts amplify that only slowly over 100 steps)."""
+    """From the same state, the same actions: positions agree to 1e-5 over a whole episode (float32
+    kernels differ in the last bits between devices; contacts amplify that only slowly)."""
     envs = [LeaderFollowerEnv(reward="case2", num_envs=64, seed=5, device=d) for d in ("cpu", device)]
-    tds = [env.reset() for env in envs]
-    assert torch.equal(envs[0].positions, envs[1].positions.cpu())  # the generator draws the same games
+    envs[0].reset()
+    envs[1].load_game_state(envs[0].game_state())  # the CPU's games on the device (its generator reseeded)
+    td = envs[0].observe()
     gen = torch.Generator().manual_seed(0)
-    for _ in range(100):
-        action = envs[0].rand_action(tds[0])
+    for _ in range(envs[0].cfg.max_steps):  # no reset inside: resets draw from each device's own generator
+        action = envs[0].rand_action(td)
         action["leader", "action"] = torch.rand(64, 1, 2, generator=gen) * 2 - 1
         action["followers", "action"] = torch.rand(64, 3, 2, generator=gen) * 2 - 1
-        _, tds[0] = envs[0].step_and_maybe_reset(action)
-        _, tds[1] = envs[1].step_and_maybe_reset(action.to(device))
+        td = envs[0].step(action)["next"]
+        out = envs[1].step(action.to(device))["next"]
         assert torch.allclose(envs[0].positions, envs[1].positions.cpu(), atol=1e-5)
+        assert torch.allclose(td["followers", "observation"], out["followers", "observation"].cpu(), atol=1e-5)
 
 
 @pytest.mark.parametrize("device", DEVICES)

@@ -68,3 +68,24 @@ def test_lf_report_picks_the_matrix_for_a_sweep_of_readings(tmp_path: Path, caps
     err = capsys.readouterr().err
     assert "case1 captures more than non-COM" in err and "respawn" in err
     assert (sweep / "results.md").is_file()
+
+
+def test_hydras_own_config_files_are_not_runs(tmp_path: Path, capsys) -> None:
+    """`<run>/.hydra/config.yaml` (Hydra writes one per job) is neither a run nor a reading folder."""
+    from test_report import SWEEP
+
+    flat = tmp_path / "flat"
+    for (setting, seed), (per_100k, leader) in SWEEP.items():
+        run = _run(flat, setting, seed, per_100k, leader)
+        (run / ".hydra").mkdir()
+        (run / ".hydra" / "config.yaml").write_text((run / "config.yaml").read_text())
+    main([f"sweep={flat}"])  # the paper's report, not the readings matrix
+    assert (flat / "fig4_captures.png").is_file() and not (flat / "fig_readings.png").exists()
+    assert ".hydra" not in (flat / "results.md").read_text()
+    sweep, paper = _sweeps(tmp_path / "nested")
+    hidden = sweep / "respawn" / "case1_maddpg_seed0" / ".hydra"
+    hidden.mkdir()
+    (hidden / "config.yaml").write_text((hidden.parent / "config.yaml").read_text())
+    out = sensitivity_report(sweep, paper)
+    assert not any(".hydra" in name for name in out["problems"])
+    assert out["matrix"]["respawn"]["table"]["case1"]["seeds"] == [0, 1, 2, 3]

@@ -568,7 +568,10 @@ class LeaderFollowerEnv(EnvBase):
         self._pos, self._vel, self._t, self._command = cat("pos"), cat("vel"), cat("t"), cat("command")
         self._in_curriculum = cat("in_curriculum")
         for g, s in zip(self._rngs, states, strict=True):
-            g.set_state(s["rng"])
+            try:
+                g.set_state(s["rng"])
+            except RuntimeError:  # a state of another device type (CUDA's Philox, the CPU's Mersenne twister):
+                g.manual_seed(int(s["rng"].long().sum()))  # seeded from it, deterministic but not the same stream
         self._started = [int(s["episodes_started"]) for s in states]
         self._curriculum_over = all(bool(s["curriculum_over"]) for s in states)
 
