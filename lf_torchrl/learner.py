@@ -19,7 +19,7 @@ from tensordict import TensorDictBase
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.objectives import SoftUpdate
 
-from lf_torchrl.agents.maddpg import PRECISIONS, MADDPGLoss, clip_grad_norm_per_agent
+from lf_torchrl.agents.maddpg import MADDPGLoss, clip_grad_norm_per_agent
 from lf_torchrl.agents.models import Actors, Critics, JointLayout, Policy
 from lf_torchrl.config import make_env
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
@@ -71,8 +71,6 @@ def build(cfg: DictConfig, seeds: list[int] | None = None) -> Parts:
     if cfg.threads > 0:
         torch.set_num_threads(cfg.threads)
     seeds = population(cfg) if seeds is None else seeds
-    if cfg.algo.precision not in PRECISIONS:
-        raise ValueError(f"algo.precision={cfg.algo.precision!r} is not allowed: one of {PRECISIONS}")
     seed_everything(seeds[0])
     env = make_env(cfg, seed=seeds)
     eval_env = LeaderFollowerEnv(

@@ -258,9 +258,8 @@ class LeaderFollowerEnv(EnvBase):
 
     def _rand(self, *lead: int) -> torch.Tensor:
         """Uniform [*lead, B] in [0, 1), block g's games from block g's generator."""
-        return torch.cat(
-            [torch.rand(*lead, self.games_per_group, generator=g, device=self.device) for g in self._rngs], -1
-        )
+        draws = [torch.rand(*lead, self.games_per_group, generator=g, device=self.device) for g in self._rngs]
+        return draws[0] if len(draws) == 1 else torch.cat(draws, -1)
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs: Any) -> TensorDictBase:
         mask = None if tensordict is None else tensordict.get("_reset", None)
