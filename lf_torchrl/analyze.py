@@ -33,6 +33,7 @@ from lf_torchrl.cli import user_errors
 from lf_torchrl.env import prey as prey_rules
 from lf_torchrl.env.leader_follower import N_COMMANDS, LeaderFollowerEnv
 from lf_torchrl.evaluate import EVAL_SEED, finished_runs
+from lf_torchrl.policies import load_trained, output_path, split_overrides
 
 INTERVENTIONS = ("kept", "free", "random", "shuffled")
 GRID_CELLS = 26  # the occupancy grid over [-1.3, 1.3]^2: cells of 0.1 x 0.1
@@ -209,19 +210,11 @@ def captures_per_episode(r: Rollout) -> float:
     return float(r.caught.float().sum() / r.caught.shape[1])
 
 
-def analyze_run(run_dir: Path, games: int = 1000, seed: int = EVAL_SEED) -> dict:
-    """analysis.json of one trained run."""
+def analyze_run(run_dir: Path, games: int = 1000, seed: int = EVAL_SEED, overrides: dict | None = None) -> dict:
+    """analysis.json of one trained run (or policy file; `overrides`: env.* keys of another game)."""
     from omegaconf import OmegaConf
 
-    from lf_torchrl import checkpoint
-    from lf_torchrl.config import runnable_here, saved_config
-    from lf_torchrl.learner import build
-
-    payload = checkpoint.load(run_dir / checkpoint.CHECKPOINT)
-    cfg = runnable_here(saved_config(payload["config"]), "lf-analyze")
-    cfg.experiment.eval_games = 1
-    parts = build(cfg)
-    parts.loss.load_state_dict(payload["loss"])
+    cfg, _, parts = load_trained(run_dir, "lf-analyze", overrides)
     result = {"run": str(run_dir), "reward": cfg.reward.name, "seed": cfg.seed, "games": games}
 
     env = LeaderFollowerEnv(cfg.env, cfg.reward, 0, num_envs=games, device=cfg.device, seed=seed)
@@ -248,21 +241,25 @@ def analyze_run(run_dir: Path, games: int = 1000, seed: int = EVAL_SEED) -> dict
         "random": confinement(random, cfg.env.prey.waypoint_offset),
     }
     result["roles"] = roles(base_rollout)
-    (run_dir / "analysis.json").write_text(json.dumps(result, indent=2) + "\n")
+    output_path(run_dir, "analysis.json", overrides).write_text(json.dumps(result, indent=2) + "\n")
     return result
 
 
 @user_errors("lf-analyze")
 def main(argv: list[str] | None = None) -> None:
-    """`lf-analyze run=<dir> | sweep=<dir> [games=1000]`."""
+    """`lf-analyze run=<dir or policy file> | sweep=<dir> [games=1000] [env.<key>=<value> ...]`."""
     args = dict(a.split("=", 1) for a in (sys.argv[1:] if argv is None else argv) if "=" in a)
-    if set(args) - {"run", "sweep", "games"} or not ({"run", "sweep"} & set(args)):
-        raise ValueError(f"usage: lf-analyze run=<run dir> | sweep=<sweep dir> [games=N]; got {args}")
+    overrides = split_overrides(args, "lf-analyze")
+    if set(args) - {"run", "sweep", "games"} or not ({"run", "sweep"} & set(args)) or (overrides and "run" not in args):
+        raise ValueError(
+            "usage: lf-analyze run=<run dir or policy file> | sweep=<sweep dir> [games=N] "
+            f"[env.<key>=<value> with run=]; got {args}"
+        )
     runs = [Path(args["run"])] if "run" in args else finished_runs(Path(args["sweep"]), "lf-analyze")
     if not runs:
         raise FileNotFoundError(f"sweep={args['sweep']}: no finished run (summary.json and checkpoint.pt) under it")
     for run_dir in runs:
-        res = analyze_run(run_dir, int(args.get("games", 1000)))
+        res = analyze_run(run_dir, int(args.get("games", 1000)), EVAL_SEED, overrides)
         info = res["information"]
         print(
             f"{run_dir}: {res['captures_per_episode']:.2f} captures/episode; "

@@ -37,10 +37,10 @@ def user_errors(tool: str) -> Callable:
                     raise
                 job = _sweep_job()
                 if job is not None:  # one refused job of a sweep: said, counted, and the sweep goes on
-                    print(f"{tool}: error: job {job}: {err}", file=sys.stderr)
+                    print(f"{tool}: error: job {job}: {' '.join(str(err).split())}", file=sys.stderr)
                     FAILED_JOBS.append(job)
                     return None
-                print(f"{tool}: error: {err}", file=sys.stderr)
+                print(f"{tool}: error: {' '.join(str(err).split())}", file=sys.stderr)  # one line, always
                 raise SystemExit(2) from None
 
         return inner
@@ -60,17 +60,41 @@ def _sweep_job() -> str | None:
     return " ".join(HydraConfig.get().overrides.task)
 
 
-def exit_2_if_a_job_failed(main: Callable[[], None]) -> Callable[[], None]:
-    """A console entry point for a Hydra app: exit status 2 after a sweep in which a job was refused."""
+def exit_2_if_a_job_failed(main: Callable[[], None], tool: str = "lf-train") -> Callable[[], None]:
+    """A console entry point for a Hydra app: Hydra's own composition errors (an unknown key or option,
+    a value of the wrong type) in one line with exit 2, and exit 2 after a sweep in which a job was refused."""
 
     @functools.wraps(main)
     def cli() -> None:
-        main()
+        import hydra._internal.utils as hydra_utils
+
+        # Hydra reports a composition error itself (several lines, exit 1) and has no hook before composing;
+        # hydra.main calls its reporter by module name, so wrapping it is the one place to make it one line.
+        report = hydra_utils.run_and_report
+        hydra_utils.run_and_report = lambda func: report(lambda: _compact_hydra_errors(func, tool))
+        try:
+            main()
+        finally:
+            hydra_utils.run_and_report = report
         if FAILED_JOBS:
             print(f"{len(FAILED_JOBS)} job(s) refused: {'; '.join(FAILED_JOBS)}", file=sys.stderr)
             raise SystemExit(2)
 
     return cli
+
+
+def _compact_hydra_errors(func: Callable[[], Any], tool: str) -> Any:
+    from hydra.errors import CompactHydraException
+
+    try:
+        return func()
+    except CompactHydraException as err:
+        if os.environ.get("HYDRA_FULL_ERROR") == "1" or os.environ.get("LF_DEBUG") == "1":
+            raise
+        cause = str(err.__cause__).splitlines()[0] if err.__cause__ is not None else ""
+        what = " ".join(str(err).split("Config search path")[0].split())  # the options, not where they were sought
+        print(f"{tool}: error: {what}{f' ({cause})' if cause else ''}", file=sys.stderr)
+        raise SystemExit(2) from None
 
 
 def require_device(device: str) -> None:

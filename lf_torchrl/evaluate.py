@@ -2,6 +2,8 @@
 
     lf-evaluate run=outputs/train/case1_maddpg_seed0            # -> <run>/eval.json
     lf-evaluate sweep=outputs/sweeps/<date> episodes=2000        # every run of a sweep
+    lf-evaluate run=outputs/paper/policies/case1.pt              # a shipped policy file (lf_torchrl.policies)
+    lf-evaluate run=<dir> export=<file.pt>                       # write a finished run's actors to a policy file
 
 The paper's protocol (SPEC §6): 100,000 steps with the deterministic policy, no curriculum, here
 2,000 games of one 50-step episode each from a fixed seed, beside the same count for random-action
@@ -20,37 +22,31 @@ import torch
 from lf_torchrl import checkpoint
 from lf_torchrl.captures import RandomPolicy, capture_stats
 from lf_torchrl.cli import user_errors
-from lf_torchrl.config import runnable_here, saved_config
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 from lf_torchrl.learner import build
+from lf_torchrl.policies import export, load_trained, output_path, split_overrides
 
 EVAL_SEED = 20_190_701  # the evaluation games: the same for every run and baseline
 
 
-def load_trained(run_dir: Path, tool: str = "lf-evaluate"):
-    """A run's config, its checkpoint and its parts with the trained weights loaded."""
-    payload = checkpoint.load(run_dir / checkpoint.CHECKPOINT)
-    cfg = runnable_here(saved_config(payload["config"]), tool)
-    cfg.experiment.eval_games = 1  # build() makes a small in-training eval env we do not use
-    trained = build(cfg)
-    trained.loss.load_state_dict(payload["loss"])
-    return cfg, payload, trained
-
-
-def video_run(run_dir: Path, games: int, seed: int = EVAL_SEED, random: bool = False) -> Path:
+def video_run(
+    run_dir: Path, games: int, seed: int = EVAL_SEED, random: bool = False, overrides: dict | None = None
+) -> Path:
     """`<run>/episodes.gif`: `games` greedy evaluation episodes of the trained run (and random predators)."""
     from lf_torchrl.video import write_gif
 
-    cfg, _, trained = load_trained(run_dir)
+    cfg, _, trained = load_trained(run_dir, "lf-evaluate", overrides)
     env = LeaderFollowerEnv(cfg.env, cfg.reward, 0, num_envs=games, device=cfg.device, seed=seed)
-    path = run_dir / "episodes.gif"
+    path = output_path(run_dir, "episodes.gif", overrides)
     write_gif(path, trained.policy, env, seed, f"{cfg.reward.name} seed {cfg.seed}", random)
     return path
 
 
-def evaluate_run(run_dir: Path, episodes: int = 2000, seed: int = EVAL_SEED, record: int = 4) -> dict:
-    """eval.json of one run: the final checkpoint's greedy policy, random predators, the untrained actors."""
-    cfg, payload, trained = load_trained(run_dir)
+def evaluate_run(
+    run_dir: Path, episodes: int = 2000, seed: int = EVAL_SEED, record: int = 4, overrides: dict | None = None
+) -> dict:
+    """eval.json of one run (or policy file): the trained greedy policy, random predators, the untrained actors."""
+    cfg, payload, trained = load_trained(run_dir, "lf-evaluate", overrides)
     untrained = build(cfg)  # seeded as the run was: its initial actors
     env = LeaderFollowerEnv(cfg.env, cfg.reward, 0, num_envs=episodes, device=cfg.device, seed=seed)
     start = time.perf_counter()
@@ -71,7 +67,7 @@ def evaluate_run(run_dir: Path, episodes: int = 2000, seed: int = EVAL_SEED, rec
     result["trained_over_random"] = result["trained"]["captures_per_episode"] / max(
         result["random"]["captures_per_episode"], 1e-9
     )
-    (run_dir / "eval.json").write_text(json.dumps(result, indent=2) + "\n")
+    output_path(run_dir, "eval.json", overrides).write_text(json.dumps(result, indent=2) + "\n")
     return result
 
 
@@ -96,24 +92,32 @@ def finished_runs(sweep: Path, tool: str) -> list[Path]:
 
 @user_errors("lf-evaluate")
 def main(argv: list[str] | None = None) -> None:
-    """`lf-evaluate run=<dir> | sweep=<dir> [episodes=2000] [seed=...]`; `run=<dir> video=K [beside_random=1]`."""
+    """`lf-evaluate run=<dir or policy file> | sweep=<dir> [episodes=2000] [seed=...] [env.<key>=<value> ...]`;
+    `run=... video=K [beside_random=1]`; `run=<dir> export=<policy file>`."""
     args = dict(a.split("=", 1) for a in (sys.argv[1:] if argv is None else argv) if "=" in a)
-    unknown = set(args) - {"run", "sweep", "episodes", "seed", "video", "beside_random"}
-    if unknown or not ({"run", "sweep"} & set(args)) or ("video" in args and "run" not in args):
+    overrides = split_overrides(args, "lf-evaluate")
+    unknown = set(args) - {"run", "sweep", "episodes", "seed", "video", "beside_random", "export"}
+    one_run_only = ({"video", "export"} & set(args)) and "run" not in args
+    if unknown or not ({"run", "sweep"} & set(args)) or one_run_only or (overrides and "sweep" in args):
         raise ValueError(
-            "usage: lf-evaluate run=<run dir> | sweep=<sweep dir> [episodes=N] [seed=S], or "
-            f"lf-evaluate run=<run dir> video=K [beside_random=1]; got {unknown or args}"
+            "usage: lf-evaluate run=<run dir or policy file> | sweep=<sweep dir> [episodes=N] [seed=S] "
+            "[env.<key>=<value> with run=], or lf-evaluate run=... video=K [beside_random=1], or "
+            f"lf-evaluate run=<run dir> export=<policy file>; got {unknown or args}"
         )
+    if "export" in args:
+        path = export(Path(args["run"]), Path(args["export"]))
+        print(f"{path}: the actors of {args['run']}, {path.stat().st_size / 1e3:.0f} KB", file=sys.stderr)
+        return
     if "video" in args:
         seed, beside = int(args.get("seed", EVAL_SEED)), args.get("beside_random") == "1"
-        path = video_run(Path(args["run"]), int(args["video"]), seed, beside)
+        path = video_run(Path(args["run"]), int(args["video"]), seed, beside, overrides)
         print(f"{path}: {int(args['video'])} greedy episodes, {path.stat().st_size / 1e6:.2f} MB", file=sys.stderr)
         return
     runs = [Path(args["run"])] if "run" in args else finished_runs(Path(args["sweep"]), "lf-evaluate")
     if not runs:
         raise FileNotFoundError(f"sweep={args['sweep']}: no finished run (summary.json and checkpoint.pt) under it")
     for run_dir in runs:
-        res = evaluate_run(run_dir, int(args.get("episodes", 2000)), int(args.get("seed", EVAL_SEED)))
+        res = evaluate_run(run_dir, int(args.get("episodes", 2000)), int(args.get("seed", EVAL_SEED)), 4, overrides)
         t, r = res["trained"], res["random"]
         print(
             f"{run_dir}: {t['captures_per_episode']:.2f} captures/episode "

@@ -22,6 +22,10 @@ def _one_line(err: str, tool: str, message: str) -> None:
         (["experiment.seeds=0"], "experiment.seeds=0 is not allowed"),
         (["device=cuda"], "device=cuda: CUDA is not available here"),
         (["resume=/nowhere/run"], "/nowhere/run/checkpoint.pt: no checkpoint there"),
+        # Hydra's own composition errors: an unknown key, an unknown option, a value of the wrong type
+        (["bogus=1"], "Could not override 'bogus'. To append to your config use +bogus=1"),
+        (["reward=case9"], "Could not find 'reward/case9' Available options in 'reward': case1 case2 case3 noncom"),
+        (["seed=abc"], "Error merging override seed=abc (Value 'abc' of type 'str' could not be converted to Integer)"),
     ],
 )
 def test_lf_train_user_errors(tmp_path: Path, args: list[str], message: str) -> None:

@@ -1,0 +1,116 @@
+"""Trained teams that ship: a finished run's actors in one small file, usable without the run.
+
+    lf-evaluate run=outputs/train/case1_maddpg_seed0 export=outputs/paper/policies/case1.pt
+    lf-evaluate run=outputs/paper/policies/case1.pt            # -> case1.eval.json beside it
+    lf-evaluate run=outputs/paper/policies/case1.pt video=2    # -> case1.episodes.gif
+    lf-analyze run=outputs/paper/policies/case1.pt             # -> case1.analysis.json
+    lf-evaluate run=outputs/paper/policies/case1.pt env.view_radius=0.25   # the same team in another game
+
+A policy file holds the actors' weights (no critics, targets, optimizers or buffer: ~100 KB), the
+config they were trained under, the run's progress and summary, and the run it came from. It is read
+with `torch.load(weights_only=True)`, so opening a shared file runs no code. `env.*` overrides put a
+team into another game; one whose observations or agents differ in shape is refused, naming the key.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import torch
+import yaml
+from omegaconf import DictConfig, OmegaConf
+
+from lf_torchrl import checkpoint
+from lf_torchrl.checkpoint import CheckpointError
+from lf_torchrl.config import runnable_here, saved_config
+from lf_torchrl.learner import Parts, build
+
+KIND = "lf-torchrl policy"
+ACTOR = "actor_params."  # the loss's state-dict prefix of the actors' weights (targets excluded)
+
+
+def export(run_dir: Path, out: Path) -> Path:
+    """Write the actors of the finished run `run_dir` to the policy file `out`; refuses an unfinished run."""
+    summary = run_dir / "summary.json"
+    if not summary.is_file():
+        raise ValueError(f"{run_dir}: not a finished run (no summary.json); only a finished run is exported")
+    payload = checkpoint.load(run_dir / checkpoint.CHECKPOINT)
+    eval_json = run_dir / "eval.json"
+    stats = json.loads(eval_json.read_text())["trained"] if eval_json.is_file() else None
+    policy = {
+        "kind": KIND,
+        "config": payload["config"],
+        "actor": {k: v for k, v in payload["loss"].items() if k.startswith(ACTOR)},
+        "progress": payload["progress"],
+        "summary": json.loads(summary.read_text()),
+        "eval": {k: v for k, v in stats.items() if k != "trajectories"} if stats else None,
+        "exported_from": str(run_dir),
+    }
+    checkpoint.save(out, policy)
+    return out
+
+
+def read(path: Path) -> dict[str, Any]:
+    """A policy file's contents; an error names the file when it is missing, unreadable or not a policy."""
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no policy file there")
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as err:  # truncated, foreign, or pickling more than tensors and plain data
+        why = str(err).split("WeightsUnpickler error:")[-1].split("Check the documentation")[0]
+        raise CheckpointError(f"{path}: not a readable policy file ({type(err).__name__}: {' '.join(why.split())})") from None
+    if not isinstance(payload, dict) or payload.get("kind") != KIND:
+        raise CheckpointError(f"{path}: not an lf-torchrl policy file (write one with lf-evaluate run=<dir> export=<file>)")
+    return payload
+
+
+def with_overrides(cfg: DictConfig, overrides: dict[str, str]) -> DictConfig:
+    """`cfg` with `env.<key>=<value>` overrides (YAML values); any other or unknown key is refused."""
+    for key, value in overrides.items():
+        if not key.startswith("env.") or OmegaConf.select(cfg, key, default=KeyError) is KeyError:
+            raise ValueError(f"{key}={value}: only existing env.* keys may be overridden (e.g. env.view_radius=0.25)")
+        OmegaConf.update(cfg, key, yaml.safe_load(value), merge=False)
+    return cfg
+
+
+def load_trained(source: Path, tool: str = "lf-evaluate", overrides: dict[str, str] | None = None) -> tuple[DictConfig, dict, Parts]:
+    """The config, payload and parts (trained actors loaded) of a run dir or a policy file."""
+    policy = source.is_file()
+    payload = read(source) if policy else checkpoint.load(source / checkpoint.CHECKPOINT)
+    trained_cfg = saved_config(payload["config"])
+    cfg = with_overrides(runnable_here(trained_cfg.copy(), tool), overrides or {})
+    cfg.experiment.eval_games = 1  # build() makes a small in-training eval env we do not use
+    trained = build(cfg)
+    state = trained.loss.state_dict()
+    weights = payload["actor"] if policy else {k: v for k, v in payload["loss"].items() if k.startswith(ACTOR)}
+    if any(k not in state or state[k].shape != v.shape for k, v in weights.items()):
+        diff = [
+            f"{k}: trained with {OmegaConf.select(trained_cfg, k)!r}, asked for {value}"
+            for k, value in (overrides or {}).items()
+            if OmegaConf.select(trained_cfg, k) != OmegaConf.select(cfg, k)
+        ]
+        raise CheckpointError(f"{source}: its actors take another game shape ({'; '.join(diff) or 'weights differ'})")
+    state.update(weights)
+    trained.loss.load_state_dict(state)
+    return cfg, payload, trained
+
+
+def output_path(source: Path, name: str, overrides: dict[str, str] | None = None) -> Path:
+    """Where a result of `source` goes: `<run>/eval.json`, or `case1.eval.json` beside a policy file;
+    overrides tag the name (`eval@view_radius=0.25.json`) so a game's own result is never overwritten."""
+    tag = "".join(f"@{k.removeprefix('env.')}={v}" for k, v in sorted((overrides or {}).items()))
+    stem, dot, suffix = name.partition(".")
+    if source.is_file():
+        return source.with_name(f"{source.stem}{tag}.{name}")
+    return source / f"{stem}{tag}{dot}{suffix}"
+
+
+def split_overrides(args: dict[str, str], tool: str) -> dict[str, str]:
+    """Pop the `env.*` arguments of a command line (the rest are the command's own)."""
+    overrides = {k: args.pop(k) for k in list(args) if k.startswith("env.")}
+    if overrides:
+        print(f"[{tool}] in another game: {' '.join(f'{k}={v}' for k, v in overrides.items())}", file=sys.stderr)
+    return overrides

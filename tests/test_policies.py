@@ -1,0 +1,106 @@
+"""Policy files: a finished run's actors exported, evaluated and analysed exactly as the run, refused when foreign."""
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+import torch
+
+from lf_torchrl import analyze, evaluate
+from lf_torchrl.checkpoint import CheckpointError
+from lf_torchrl.policies import output_path, read
+
+
+@pytest.fixture(scope="module")
+def trained_run(tmp_path_factory) -> Path:
+    from hydra import compose, initialize_config_dir
+    from test_train import TINY
+
+    from lf_torchrl.config import CONF_DIR
+    from lf_torchrl.train import run
+
+    run_dir = tmp_path_factory.mktemp("run")
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        run(compose(config_name="config", overrides=[*TINY, "reward=case2"]), run_dir)
+    return run_dir
+
+
+@pytest.fixture(scope="module")
+def policy(trained_run: Path, tmp_path_factory) -> Path:
+    evaluate.main([f"run={trained_run}", "episodes=20"])  # its eval.json travels with the export
+    path = tmp_path_factory.mktemp("policies") / "case2.pt"
+    evaluate.main([f"run={trained_run}", f"export={path}"])
+    return path
+
+
+def _one_error_line(capsys, call, message: str, tool: str = "lf-evaluate") -> None:
+    with pytest.raises(SystemExit) as exit_:
+        call()
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert exit_.value.code == 2 and err.startswith(f"{tool}: error: ") and message in err, err
+
+
+def test_a_policy_file_evaluates_and_analyses_as_its_run(trained_run: Path, policy: Path) -> None:
+    payload = read(policy)  # weights_only: plain data and tensors
+    assert policy.stat().st_size < 300_000 and payload["config"]["reward"]["name"] == "case2"
+    assert payload["exported_from"] == str(trained_run) and payload["summary"]["episodes"] == 16
+    assert payload["eval"]["episodes"] == 20 and "trajectories" not in payload["eval"]
+    assert all(k.startswith("actor_params.") for k in payload["actor"])  # no critics, targets or optimizer
+    from_run = evaluate.evaluate_run(trained_run, episodes=30)
+    from_file = evaluate.evaluate_run(policy, episodes=30)
+    assert output_path(policy, "eval.json") == policy.with_name("case2.eval.json")
+    assert json.loads(policy.with_name("case2.eval.json").read_text())["trained"] == from_run["trained"]
+    for section in ("trained", "random", "untrained"):
+        assert from_file[section] == from_run[section]
+    a, b = analyze.analyze_run(trained_run, games=20), analyze.analyze_run(policy, games=20)
+    assert {k: v for k, v in a.items() if k != "run"} == {k: v for k, v in b.items() if k != "run"}
+    assert policy.with_name("case2.analysis.json").is_file()
+
+
+def test_a_policy_plays_another_game_of_the_same_shape(policy: Path) -> None:
+    own = policy.with_name("case2.eval.json").read_text()
+    evaluate.main([f"run={policy}", "episodes=10", "env.view_radius=0.25"])
+    other = json.loads(policy.with_name("case2@view_radius=0.25.eval.json").read_text())
+    assert other["trained"]["episodes"] == 10 and policy.with_name("case2.eval.json").read_text() == own
+
+
+def test_a_policy_of_another_game_shape_is_refused_naming_the_key(policy: Path, capsys) -> None:
+    _one_error_line(
+        capsys,
+        lambda: evaluate.main([f"run={policy}", "env.n_followers=2"]),
+        "its actors take another game shape (env.n_followers: trained with 3, asked for 2)",
+    )
+    _one_error_line(capsys, lambda: evaluate.main([f"run={policy}", "env.bogus=1"]), "env.bogus=1: only existing env.*")
+    _one_error_line(
+        capsys, lambda: analyze.main([f"run={policy}", "algo.lr_actor=1"]), "algo.lr_actor", tool="lf-analyze"
+    )
+
+
+def test_export_refuses_an_unfinished_run_and_loading_refuses_a_foreign_file(
+    trained_run: Path, tmp_path: Path, capsys
+) -> None:
+    unfinished = tmp_path / "unfinished"
+    unfinished.mkdir()
+    shutil.copy(trained_run / "checkpoint.pt", unfinished / "checkpoint.pt")
+    _one_error_line(
+        capsys,
+        lambda: evaluate.main([f"run={unfinished}", f"export={tmp_path / 'p.pt'}"]),
+        f"{unfinished}: not a finished run (no summary.json)",
+    )
+    assert not (tmp_path / "p.pt").exists()
+    torch.save({"format": 1, "something": torch.zeros(2)}, tmp_path / "foreign.pt")
+    (tmp_path / "corrupt.pt").write_bytes(b"not a zip")
+    for name, message in (("foreign.pt", "not an lf-torchrl policy file"), ("corrupt.pt", "not a readable policy")):
+        with pytest.raises(CheckpointError, match=message):
+            read(tmp_path / name)
+        _one_error_line(capsys, lambda: evaluate.main([f"run={tmp_path / name}"]), f"{tmp_path / name}: {message}")
+
+
+def test_a_video_of_a_policy_file(policy: Path) -> None:
+    from PIL import Image
+
+    path = evaluate.video_run(policy, games=1)
+    assert path == policy.with_name("case2.episodes.gif")
+    with Image.open(path) as gif:
+        assert gif.n_frames == 50
