@@ -67,6 +67,9 @@ class LoggerConfig:
 
     backend: str = "csv"
     project: str = "lf-torchrl"
+    # tensorboard and wandb: each in-training evaluation also logs this many of its greedy games of each
+    # seed as a video (TorchRL's log_video; needs moviepy, in those extras); 0: none. csv logs no video.
+    video_games: int = 1
 
 
 @dataclass

@@ -61,9 +61,10 @@ def read(path: Path) -> dict[str, Any]:
         payload = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as err:  # truncated, foreign, or pickling more than tensors and plain data
         why = str(err).split("WeightsUnpickler error:")[-1].split("Check the documentation")[0]
-        raise CheckpointError(f"{path}: not a readable policy file ({type(err).__name__}: {' '.join(why.split())})") from None
+        why = f"{type(err).__name__}: {' '.join(why.split())}"
+        raise CheckpointError(f"{path}: not a readable policy file ({why})") from None
     if not isinstance(payload, dict) or payload.get("kind") != KIND:
-        raise CheckpointError(f"{path}: not an lf-torchrl policy file (write one with lf-evaluate run=<dir> export=<file>)")
+        raise CheckpointError(f"{path}: not an lf-torchrl policy file (lf-evaluate run=<dir> export=<file> writes one)")
     return payload
 
 
@@ -76,7 +77,9 @@ def with_overrides(cfg: DictConfig, overrides: dict[str, str]) -> DictConfig:
     return cfg
 
 
-def load_trained(source: Path, tool: str = "lf-evaluate", overrides: dict[str, str] | None = None) -> tuple[DictConfig, dict, Parts]:
+def load_trained(
+    source: Path, tool: str = "lf-evaluate", overrides: dict[str, str] | None = None
+) -> tuple[DictConfig, dict, Parts]:
     """The config, payload and parts (trained actors loaded) of a run dir or a policy file."""
     policy = source.is_file()
     payload = read(source) if policy else checkpoint.load(source / checkpoint.CHECKPOINT)

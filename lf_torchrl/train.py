@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import signal
 import statistics
 import sys
@@ -47,6 +48,7 @@ from lf_torchrl.learner import (
     seed_config,
     update,
 )
+from lf_torchrl.video import block_videos
 
 EVAL_COLUMNS = (
     "captures_per_episode",
@@ -83,6 +85,7 @@ class MetricsCSV:
 
 
 LOGGERS = ("csv", "tensorboard", "wandb", "none")
+VIDEO_LOGGERS = ("tensorboard", "wandb")  # TorchRL loggers whose log_video shows a video (csv would dump tensors)
 
 
 def _torchrl_logger(cfg: DictConfig, run_dir: Path):
@@ -95,7 +98,14 @@ def _torchrl_logger(cfg: DictConfig, run_dir: Path):
     from torchrl.record.loggers import get_logger
 
     kwargs = {"project": cfg.logger.project} if backend == "wandb" else {}
+    if not isinstance(cfg.logger.video_games, int) or cfg.logger.video_games < 0:
+        raise ValueError(f"logger.video_games={cfg.logger.video_games!r} is not allowed: a count of games, 0 for none")
     try:
+        if backend in VIDEO_LOGGERS and cfg.logger.video_games:
+            import moviepy  # noqa: F401  both encode videos with it; checked here, before any work
+
+            for driver in ("SDL_AUDIODRIVER", "SDL_VIDEODRIVER"):  # moviepy 1 starts pygame where it is installed
+                os.environ.setdefault(driver, "dummy")  # headless: no sound card or screen errors in the log
         return get_logger(backend, logger_name=str(run_dir), experiment_name="torchrl_logs", **kwargs)
     except ImportError as err:
         raise ImportError(f"logger={backend} needs its package: pip install -e '.[{backend}]' ({err})") from None
@@ -235,6 +245,10 @@ def train(
                     per_seed, block_capture_stats(parts.policy, parts.eval_env, TRAIN_EVAL_SEED), strict=True
                 ):
                     row.update({f"eval_{k}": stats[k] for k in EVAL_COLUMNS})
+                if cfg.logger.backend in VIDEO_LOGGERS and cfg.logger.video_games:
+                    clips = block_videos(parts.policy, parts.eval_env, TRAIN_EVAL_SEED, cfg.logger.video_games)
+                    for logger, clip in zip(loggers, clips, strict=True):
+                        logger.log_video("eval/episodes", clip, step=progress.frames, fps=10)
             for m, row in enumerate(per_seed):
                 metrics[m].append(row)
                 if loggers[m] is not None:

@@ -21,12 +21,15 @@ from lf_torchrl.env.leader_follower import COMMANDS, LeaderFollowerEnv
 
 
 @torch.no_grad()
-def play(policy: TensorDictModuleBase, env: LeaderFollowerEnv, seed: int, size: int) -> dict:
-    """Every game of `env` for one episode: frames [T, games, size, size, 3], the command sent and the
-    running capture count of each predator at every step."""
+def play(
+    policy: TensorDictModuleBase, env: LeaderFollowerEnv, seed: int, size: int, drawn: list[int] | None = None
+) -> dict:
+    """Every game of `env` for one episode: frames [T, len(drawn), size, size, 3] of the games `drawn`
+    (default: all), the command sent and the running capture count of each predator at every step."""
     env.set_seed(seed)
     td = env.reset()
     games, T = env.batch_size[0], env.cfg.max_steps
+    drawn = list(range(games)) if drawn is None else drawn
     frames, commands, counts = [], [], []
     running = torch.zeros(games, env.n_predators)
     with set_exploration_type(ExplorationType.DETERMINISTIC):
@@ -36,10 +39,22 @@ def play(policy: TensorDictModuleBase, env: LeaderFollowerEnv, seed: int, size: 
             td = env.step(td)["next"]
             captured = torch.cat([td["leader", "captured"], td["followers", "captured"]], 1)[..., 0]
             running += captured.cpu().float()
-            frames.append(np.stack([env.render(g, size) for g in range(games)]))
+            frames.append(np.stack([env.render(g, size) for g in drawn]))
             commands.append(sent)
             counts.append(running.clone().int().tolist())
     return {"frames": np.stack(frames), "commands": commands, "counts": counts}
+
+
+def block_videos(
+    policy: TensorDictModuleBase, env: LeaderFollowerEnv, seed: int, games: int, size: int = 128
+) -> list[torch.Tensor]:
+    """For each block (seed) of `env`: its first `games` greedy games one after another, as the uint8
+    video [1, T * games, 3, size, size] that TorchRL's `Logger.log_video` takes."""
+    k, G = min(games, env.games_per_group), env.games_per_group
+    frames = play(policy, env, seed, size, [b * G + g for b in range(env.groups) for g in range(k)])["frames"]
+    T = frames.shape[0]
+    clips = frames.reshape(T, env.groups, k, size, size, 3).transpose(1, 2, 0, 5, 3, 4)  # [blocks, k, T, 3, H, W]
+    return [torch.from_numpy(np.ascontiguousarray(c.reshape(1, k * T, 3, size, size))) for c in clips]
 
 
 def caption(step: int, command: int | None, counts: list[int]) -> str:

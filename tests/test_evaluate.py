@@ -122,3 +122,19 @@ def test_video_of_greedy_episodes(trained_run: Path) -> None:
     assert all(any(f'"{c}"' in text for c in COMMANDS) for text in captions)  # the command in words
     assert captions[-1].split("captures: ")[1].startswith("leader ")
     assert (trained_run / "one.gif").stat().st_size < 1_000_000
+
+
+def test_block_videos_are_each_seeds_own_games(trained_run: Path) -> None:
+    """The in-training video of each block of a two-seed env: its first games, one after another, frame
+    for frame those of the same games played alone."""
+    from lf_torchrl.evaluate import load_trained
+    from lf_torchrl.video import block_videos, play
+
+    cfg, _, parts = load_trained(trained_run)
+    two = LeaderFollowerEnv(cfg.env, cfg.reward, 0, num_envs=3, seed=[5, 5])
+    clips = block_videos(parts.policy, two, seed=7, games=2, size=64)
+    alone = LeaderFollowerEnv(cfg.env, cfg.reward, 0, num_envs=3, seed=5)
+    frames = torch.from_numpy(play(parts.policy, alone, 7, 64, drawn=[0, 1])["frames"])  # [T, 2, H, W, 3]
+    expected = frames.permute(1, 0, 4, 2, 3).reshape(1, 2 * 50, 3, 64, 64)
+    assert len(clips) == 2 and clips[0].dtype == torch.uint8
+    assert torch.equal(clips[0], expected) and torch.equal(clips[1], expected)

@@ -94,7 +94,8 @@ def test_export_refuses_an_unfinished_run_and_loading_refuses_a_foreign_file(
     for name, message in (("foreign.pt", "not an lf-torchrl policy file"), ("corrupt.pt", "not a readable policy")):
         with pytest.raises(CheckpointError, match=message):
             read(tmp_path / name)
-        _one_error_line(capsys, lambda: evaluate.main([f"run={tmp_path / name}"]), f"{tmp_path / name}: {message}")
+        argv = [f"run={tmp_path / name}"]
+        _one_error_line(capsys, lambda argv=argv: evaluate.main(argv), f"{tmp_path / name}: {message}")
 
 
 def test_a_video_of_a_policy_file(policy: Path) -> None:

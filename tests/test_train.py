@@ -129,21 +129,41 @@ def test_two_job_joblib_multirun_and_its_rerun(tmp_path: Path) -> None:
     assert again.returncode == 0 and again.stderr.count("is finished; skipping") == 2
 
 
-def test_logger_backends(tmp_path: Path) -> None:
+def test_logger_backends(tmp_path: Path, monkeypatch) -> None:
     """csv writes TorchRL's per-metric files; an unknown backend or a missing package is named up front."""
     run(_cfg("logger=csv", "experiment.episodes=8"), tmp_path / "csv")
     assert (tmp_path / "csv" / "torchrl_logs" / "scalars" / "train_captures_per_episode.csv").is_file()
+    assert not [p for p in (tmp_path / "csv" / "torchrl_logs").rglob("*") if "video" in str(p) and p.is_file()]
     with pytest.raises(ValueError, match=r"logger\.backend='mlflowz' is not allowed"):
         run(_cfg("logger.backend=mlflowz"), tmp_path / "bad")
+    with pytest.raises(ValueError, match=r"logger\.video_games=-1 is not allowed"):
+        run(_cfg("logger=tensorboard", "logger.video_games=-1"), tmp_path / "bad")
     assert not (tmp_path / "bad" / "config.yaml").exists()  # refused before any work
-    try:
-        import torch.utils.tensorboard  # noqa: F401
-    except ImportError:
-        with pytest.raises(ImportError, match=r"pip install -e '\.\[tensorboard\]'"):
-            run(_cfg("logger=tensorboard"), tmp_path / "tb")
-    else:
-        run(_cfg("logger=tensorboard", "experiment.episodes=8"), tmp_path / "tb")
-        assert list((tmp_path / "tb").rglob("events.out.tfevents.*"))
+    monkeypatch.setitem(sys.modules, "moviepy", None)  # as where the extra is not installed
+    with pytest.raises(ImportError, match=r"logger=tensorboard needs its package: pip install -e '\.\[tensorboard\]'"):
+        run(_cfg("logger=tensorboard"), tmp_path / "bad")
+
+
+def test_tensorboard_logs_each_seeds_evaluation_video(tmp_path: Path) -> None:
+    """Two evaluations of a two-seed population: each seed's event file holds its own two GIFs of 2 games
+    (their frames: tests/test_evaluate.py::test_block_videos_are_each_seeds_own_games)."""
+    import io
+
+    from PIL import Image
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    run(_cfg("logger=tensorboard", "logger.video_games=2", "experiment.seeds=2"), tmp_path / "r_seed0")
+    gifs = []
+    for seed in (0, 1):
+        events = EventAccumulator(str(tmp_path / f"r_seed{seed}" / "torchrl_logs"), size_guidance={"images": 0})
+        events.Reload()
+        videos = events.Images("eval/episodes")
+        assert [v.step for v in videos] == [8 * 50, 16 * 50]  # at each evaluation, by frames
+        with Image.open(io.BytesIO(videos[-1].encoded_image_string)) as gif:  # moviepy merges repeated frames
+            assert gif.format == "GIF" and 10 < gif.n_frames <= 2 * 50 and gif.size == (128, 128)
+        gifs.append(videos[-1].encoded_image_string)
+        assert "eval_captures_per_episode" in events.Tags()["scalars"]
+    assert gifs[0] != gifs[1]  # each seed's own team
 
 
 def test_resume_without_buffer_refills_before_updating(tmp_path: Path) -> None:

@@ -4,3 +4,4 @@ defaults:
 
 backend: tensorboard
 project: lf-torchrl
+video_games: 1  # greedy games of each in-training evaluation logged as a video (0: none)
