@@ -8,7 +8,7 @@ from typing import Any, ClassVar
 import numpy as np
 import torch
 import torch.nn.functional as F
-from tensordict import TensorDict, TensorDictBase
+from tensordict import TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, OneHot, Unbounded
 from torchrl.envs import EnvBase
 
@@ -20,16 +20,17 @@ from lf_torchrl.env.config import (
     reward_case,
     to_config,
 )
+from lf_torchrl.env.observations import N_COMMANDS, Observations, exact_matmul
 from lf_torchrl.env.rewards import boundary_penalty, capture_rewards
+from lf_torchrl.env.state import GameStateAccess
 
-COMMANDS = ("free", "left", "right", "down", "up", "come on", "far away")  # paper Table II
-N_COMMANDS = len(COMMANDS)
+COMMANDS = ("free", "left", "right", "down", "up", "come on", "far away")  # paper Table II (N_COMMANDS)
 COME_ON, FAR_AWAY = 5, 6
 # Fixed push of commands 0-4; 5 and 6 point along the follower-leader line and are added apart.
 _COMMAND_DIRECTIONS = ((0.0, 0.0), (-1.0, 0.0), (1.0, 0.0), (0.0, -1.0), (0.0, 1.0), (0.0, 0.0), (0.0, 0.0))
 
 
-class LeaderFollowerEnv(EnvBase):
+class LeaderFollowerEnv(GameStateAccess, EnvBase):
     """One leader and `n` followers chase a faster scripted prey, in `num_envs` games at once.
 
     Groups and keys (B = num_envs, n = n_followers, O = num_obstacles):
@@ -116,92 +117,19 @@ class LeaderFollowerEnv(EnvBase):
         self._size = torch.tensor([b.size for b in bodies] + [cfg.obstacle_size] * cfg.num_obstacles, device=dev)  # [E]
         self._inv_mass = torch.tensor([[1.0 / b.mass] for b in bodies], device=dev)  # [A, 1]
         self._max_speed = torch.tensor([[b.max_speed] for b in bodies], device=dev)  # [A, 1]
-        self._obs_index = {g: self._observation_index(g) for g in ("leader", "followers")}
-        self._obs_matrix = {g: self._observation_matrix(g) for g in ("leader", "followers")}
+        self._obs = Observations(self.n_followers, cfg.num_obstacles, cfg.follower_sees_leader, self.commands, dev)
         self._pairs = physics.contact_pairs(self.n_agents, cfg.num_obstacles, dev)  # [2, n_pairs]
         self._catch_dist = pred.size + prey_cfg.size
         self._waypoints = prey.waypoints(prey_cfg.waypoint_offset, dev)  # [2, 9]
         self._command_dirs = torch.tensor(_COMMAND_DIRECTIONS, device=dev)  # [7, 2]
 
-    def _observation_terms(self, group: str, me: int = 0) -> list[tuple[str, list[tuple[int, int]]]]:
-        """The observation of agent `me` of `group` as named parts of (plus, minus) state rows.
-
-        Every entry is `state[plus] - state[minus]` over the rows of `_state_rows`, so a whole
-        observation is one gather and one subtraction.
-        """
-        n, P, A = self.n_followers, self.n_predators, self.n_agents
-        E = A + self.cfg.num_obstacles
-        zero, seen, cmd = 4 * E, 4 * E + 1, 4 * E + 1 + n
-        masked = cmd + N_COMMANDS  # the prey as follower j sees it: rel pos x, y, then vel x, y (n rows each)
-
-        def absolute(kind: int, entities: list[int]) -> list[tuple[int, int]]:  # kind 0: pos, 2: vel
-            return [(kind * E + c * E + e, zero) for e in entities for c in (0, 1)]
-
-        def relative(entities: list[int]) -> list[tuple[int, int]]:
-            return [(c * E + e, c * E + me) for e in entities for c in (0, 1)]
-
-        obstacles = list(range(A, E))
-        if group == "leader":
-            followers = list(range(1, P))
-            return [
-                ("self_vel", absolute(2, [me])),
-                ("self_pos", absolute(0, [me])),
-                ("obstacles_rel_pos", relative(obstacles)),
-                ("followers_rel_pos", relative(followers)),
-                ("followers_vel", absolute(2, followers)),
-                ("prey_rel_pos", relative([P])),
-                ("prey_vel", absolute(2, [P])),
-            ]
-        if group != "followers":
-            raise ValueError(f"group={group!r} is not a group: 'leader' or 'followers'")
-        j = me - 1
-        others = [e for e in range(1, P) if e != me]
-        terms = [
-            ("self_vel", absolute(2, [me])),
-            ("self_pos", absolute(0, [me])),
-            ("obstacles_rel_pos", relative(obstacles)),
-        ]
-        if self.cfg.follower_sees_leader:
-            terms += [("leader_rel_pos", relative([0])), ("leader_vel", absolute(2, [0]))]
-        terms += [
-            ("others_rel_pos", relative(others)),
-            ("others_vel", absolute(2, others)),
-            ("prey_rel_pos", [(masked + c * n + j, zero) for c in (0, 1)]),  # zero while out of view
-            ("prey_vel", [(masked + (2 + c) * n + j, zero) for c in (0, 1)]),  # zero while out of view
-            ("prey_visible", [(seen + j, zero)]),
-        ]
-        if self.commands:
-            terms.append(("command", [(cmd + c, zero) for c in range(N_COMMANDS)]))
-        return terms
-
     def observation_layout(self, group: str) -> dict[str, slice]:
         """Name -> slice of the observation vector of `group` ("leader" or "followers")."""
-        layout, start = {}, 0
-        for name, columns in self._observation_terms(group, me=0 if group == "leader" else 1):
-            if columns:
-                layout[name] = slice(start, start + len(columns))
-            start += len(columns)
-        return layout
-
-    def _observation_index(self, group: str) -> torch.Tensor:
-        """(plus, minus) state rows of every observation entry of `group`: [2, k * obs_dim]."""
-        agents = [0] if group == "leader" else list(range(1, self.n_predators))
-        columns = [pair for me in agents for _, part in self._observation_terms(group, me) for pair in part]
-        return torch.tensor(columns, dtype=torch.long, device=self.device).T.contiguous()
-
-    def _observation_matrix(self, group: str) -> torch.Tensor:
-        """The same selection as a 0/+1/-1 matrix [rows, k * obs_dim]: observation = state.T @ matrix."""
-        plus, minus = self._obs_index[group]
-        n_rows = 4 * (self.n_agents + self.cfg.num_obstacles) + 1 + 5 * self.n_followers + N_COMMANDS
-        cols = torch.arange(plus.numel(), device=self.device)
-        matrix = torch.zeros(n_rows, plus.numel(), device=self.device)
-        matrix.index_put_((plus, cols), torch.tensor(1.0, device=self.device), accumulate=True)
-        matrix.index_put_((minus, cols), torch.tensor(-1.0, device=self.device), accumulate=True)
-        return matrix
+        return self._obs.layout(group)
 
     def _make_specs(self) -> None:
         B, n, dev = self.batch_size[0], self.n_followers, self.device
-        obs_dim = {g: max(s.stop for s in self.observation_layout(g).values()) for g in ("leader", "followers")}
+        obs_dim = {g: self._obs.dim(g) for g in ("leader", "followers")}
 
         def group_obs(group: str, k: int) -> Composite:
             entries = {
@@ -266,8 +194,8 @@ class LeaderFollowerEnv(EnvBase):
         if mask is None:
             mask = torch.ones(self.batch_size, dtype=torch.bool, device=self.device)
         self._reset_games(mask.reshape(self.batch_size))
-        return self._pack(
-            self._observation(self._pos, self._vel, self._command, self._no_capture(), None, _exact_matmul(self.device))
+        return self._obs.pack(
+            self._observation(self._pos, self._vel, self._command, self._no_capture(), None, exact_matmul(self.device))
         )
 
     def _reset_games(self, mask: torch.Tensor) -> None:
@@ -314,11 +242,11 @@ class LeaderFollowerEnv(EnvBase):
             follower_force,
             command,
             spot,
-            _exact_matmul(self.device),
+            exact_matmul(self.device),
         )
         self._t = self._t + 1
         out["done"] = (self._t >= self.cfg.max_steps).unsqueeze(-1)
-        return self._pack(out)
+        return self._obs.pack(out)
 
     def _advance_eager(
         self,
@@ -424,18 +352,9 @@ class LeaderFollowerEnv(EnvBase):
         if prey_dist is None:
             prey_dist = physics.norm(pos[:, :P] - pos[:, P : P + 1])
         seen = (prey_dist[1:] < cfg.view_radius).to(pos.dtype)  # [n, B]
-        state = torch.cat(
-            [
-                torch.cat([pos, vel]).flatten(0, 1),  # positions x, y, velocities x, y: [4E, B]
-                seen.new_zeros(1, B),
-                seen,
-                command.T,
-                ((pos[:, P : P + 1] - pos[:, 1:P]) * seen).flatten(0, 1),  # prey rel pos, as each follower sees it
-                (vel[:, P : P + 1] * seen).flatten(0, 1),  # prey vel, as each follower sees it
-            ]
-        )  # [rows, B]: the rows of `_observation_terms`
-        leader_obs = self._select(state, "leader", exact_matmul).view(B, 1, -1)
-        follower_obs = self._select(state, "followers", exact_matmul).view(B, n, -1)
+        state = self._obs.state(pos, vel, command, seen)
+        leader_obs = self._obs.select(state, "leader", exact_matmul).view(B, 1, -1)
+        follower_obs = self._obs.select(state, "followers", exact_matmul).view(B, n, -1)
         out = {
             "leader_obs": leader_obs,
             "follower_obs": follower_obs,
@@ -450,129 +369,6 @@ class LeaderFollowerEnv(EnvBase):
             out["leader_reward"] = (leader_r - penalty[:1]).T
             out["follower_reward"] = (follower_r - penalty[1:]).T
         return out
-
-    def _select(self, state: torch.Tensor, group: str, exact_matmul: bool) -> torch.Tensor:
-        """The observations of `group` from the state rows [rows, B]: [B, k * obs_dim], contiguous.
-
-        A 0/+1/-1 matmul writes the [B, D] result in one BLAS call, and is exact (each entry is one
-        a - b) as long as float32 matmuls run at full precision; under TF32 / bf16 matmul settings
-        the gather below gives the same numbers.
-        """
-        if exact_matmul:
-            return state.T @ self._obs_matrix[group]
-        plus, minus = self._obs_index[group]
-        return (state.index_select(0, plus) - state.index_select(0, minus)).T.contiguous()
-
-    def _pack(self, out: dict[str, torch.Tensor]) -> TensorDictBase:
-        """The kernel's flat outputs as the env's nested TensorDict."""
-        B, n, P = self.batch_size[0], self.n_followers, self.n_predators
-        caught, positions = out["caught"].unsqueeze(-1), out["positions"]
-        leader = {"observation": out["leader_obs"], "captured": caught[:, :1], "position": positions[:, :1]}
-        followers = {
-            "observation": out["follower_obs"],
-            "captured": caught[:, 1:],
-            "sees_prey": out["sees"].unsqueeze(-1),
-            "position": positions[:, 1:P],
-        }
-        if "leader_reward" in out:
-            leader["reward"] = out["leader_reward"].unsqueeze(-1)
-            followers["reward"] = out["follower_reward"].unsqueeze(-1)
-        done = out.get("done")
-        if done is None:
-            done = torch.zeros(B, 1, dtype=torch.bool, device=self.device)
-        out_td = {
-            "leader": TensorDict(leader, batch_size=(B, 1), device=self.device),
-            "followers": TensorDict(followers, batch_size=(B, n), device=self.device),
-            "prey_position": positions[:, P],
-            "done": done,
-            "terminated": torch.zeros_like(done),
-            "truncated": done,
-        }
-        if self.cfg.num_obstacles:
-            out_td["obstacle_position"] = positions[:, P + 1 :]
-        return TensorDict(out_td, batch_size=self.batch_size, device=self.device)
-
-    # ---------------------------------------------------------------- state access (tests, evaluation)
-
-    @property
-    def positions(self) -> torch.Tensor:
-        """Entity positions [B, E, 2]: leader, followers, prey, then obstacles."""
-        return self._pos.permute(2, 1, 0).clone()
-
-    @property
-    def velocities(self) -> torch.Tensor:
-        """Entity velocities [B, E, 2], in the order of `positions`."""
-        return self._vel.permute(2, 1, 0).clone()
-
-    def set_entities(
-        self, positions: torch.Tensor, velocities: torch.Tensor | None = None, command: int | None = None
-    ) -> TensorDictBase:
-        """Put every game in a built state ([B, E, 2] in the order of `positions`); returns its observation."""
-        shape = (self.batch_size[0], self._pos.shape[1], 2)
-        positions = torch.as_tensor(positions, dtype=torch.float32, device=self.device)
-        velocities = torch.zeros(shape) if velocities is None else velocities
-        velocities = torch.as_tensor(velocities, dtype=torch.float32, device=self.device)
-        if positions.shape != shape or velocities.shape != shape:
-            raise ValueError(
-                f"positions and velocities must have shape {shape}, got {tuple(positions.shape)}, "
-                f"{tuple(velocities.shape)}"
-            )
-        self._pos = positions.permute(2, 1, 0).contiguous()
-        self._vel = velocities.permute(2, 1, 0).contiguous()
-        if command is not None:
-            self._command = F.one_hot(torch.full(self.batch_size, command, device=self.device), N_COMMANDS).float()
-        return self._pack(
-            self._observation(self._pos, self._vel, self._command, self._no_capture(), None, _exact_matmul(self.device))
-        )
-
-    def observe(self) -> TensorDictBase:
-        """The current observation of every game, without stepping (captures read as none)."""
-        return self._pack(
-            self._observation(self._pos, self._vel, self._command, self._no_capture(), None, _exact_matmul(self.device))
-        )
-
-    def game_state(self, group: int = 0) -> dict[str, Any]:
-        """Everything that decides block `group`'s future, as a one-block env holds it: for checkpoints."""
-        games = slice(group * self.games_per_group, (group + 1) * self.games_per_group)
-        in_curriculum = self._in_curriculum[games].clone()
-        return {
-            "pos": self._pos[..., games].clone(),
-            "vel": self._vel[..., games].clone(),
-            "t": self._t[games].clone(),
-            "command": self._command[games].clone(),
-            "in_curriculum": in_curriculum,
-            "rng": self._rngs[group].get_state(),
-            "episodes_started": self._started[group],
-            "curriculum_over": self._started[group] >= self.curriculum_cfg.episodes and not bool(in_curriculum.any()),
-        }
-
-    def load_game_state(self, state: dict[str, Any] | list[dict[str, Any]]) -> None:
-        """Restore `game_state()` of every block (a list, one per block; a dict for a one-block env).
-
-        Refuses a state of another shape, naming it.
-        """
-        states = state if isinstance(state, list) else [state]
-        want = (*self._pos.shape[:2], self.games_per_group)
-        if len(states) != self.groups or any(tuple(s["pos"].shape) != want for s in states):
-            shapes = [tuple(s["pos"].shape) for s in states]
-            raise ValueError(
-                f"game state has {len(states)} block(s) of shape {shapes} (xy, entities, games); "
-                f"this env has {self.groups} of {want}"
-            )
-        dev = self.device
-
-        def cat(key: str) -> torch.Tensor:
-            return torch.cat([s[key].to(dev) for s in states], -1 if key in ("pos", "vel") else 0)
-
-        self._pos, self._vel, self._t, self._command = cat("pos"), cat("vel"), cat("t"), cat("command")
-        self._in_curriculum = cat("in_curriculum")
-        for g, s in zip(self._rngs, states, strict=True):
-            try:
-                g.set_state(s["rng"])
-            except RuntimeError:  # a state of another device type (CUDA's Philox, the CPU's Mersenne twister):
-                g.manual_seed(int(s["rng"].long().sum()))  # seeded from it, deterministic but not the same stream
-        self._started = [int(s["episodes_started"]) for s in states]
-        self._curriculum_over = all(bool(s["curriculum_over"]) for s in states)
 
     # ---------------------------------------------------------------- rendering
 
@@ -594,10 +390,3 @@ class LeaderFollowerEnv(EnvBase):
             bound=self.reward_cfg.penalty_bound,
             size=size,
         )
-
-
-def _exact_matmul(device: torch.device) -> bool:
-    """Whether float32 matmuls on `device` run at full precision (no TF32 / bf16 shortcuts)."""
-    if torch.get_float32_matmul_precision() != "highest":
-        return False
-    return not (device.type == "cuda" and torch.backends.cuda.matmul.allow_tf32)
