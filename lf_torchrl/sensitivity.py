@@ -19,7 +19,7 @@ import numpy as np
 from scipy import stats
 
 from lf_torchrl.config import READINGS_FOR_ONE_REWARD
-from lf_torchrl.report import SETTINGS, Run, claims, load_runs, mean_ci, per_setting
+from lf_torchrl.results import SETTINGS, Run, claims, load_runs, mean_ci, per_setting
 
 COLUMNS = ("paper", "respawn", "narrow_view", "respawn_narrow", "prose_case3", "iddpg")
 COUNTED_AS_EVENTS = ("respawn", "respawn_narrow")  # a capture moves the prey: captures are events, not steps
@@ -171,9 +171,9 @@ def results_md(sweep: Path, columns: dict[str, list[Run]], tested: dict[str, dic
 
 def fig_readings(tested: dict[str, dict], path: Path) -> None:
     """Captures per setting for each reading (grouped bars, 95% CI, seed dots) and the leader's share."""
-    from lf_torchrl.report import _plt, _save
+    from lf_torchrl.figures import pyplot, save_figure
 
-    plt = _plt()
+    plt = pyplot()
     cols = list(tested)
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13, 4.5))
     width = 0.8 / len(cols)
@@ -198,7 +198,7 @@ def fig_readings(tested: dict[str, dict], path: Path) -> None:
     ax.set_title("Captures per setting and reading: mean, 95% CI, seeds")
     ax2.set_ylabel("leader's share of captures")
     ax2.set_title("Who captures: the leader's share")
-    _save(plt, fig, path, 110)
+    save_figure(plt, fig, path, 110)
 
 
 def sensitivity_report(sweep: Path, paper: Path | None = None) -> dict[str, dict]:

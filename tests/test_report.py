@@ -9,7 +9,8 @@ import pytest
 import yaml
 from PIL import Image
 
-from lf_torchrl.report import holm, main, mean_ci, report
+from lf_torchrl.report import main, report
+from lf_torchrl.results import holm, mean_ci
 
 # captures per 100k steps and the leader's share of them, per (setting, seed)
 SWEEP = {
