@@ -59,7 +59,7 @@ def block_videos(
 
 def caption(step: int, command: int | None, counts: list[int]) -> str:
     """The text under a frame: step, the command in words (paper Table II), captures so far."""
-    said = "no channel (non-COM)" if command is None else f'"{COMMANDS[command]}"'
+    said = "nothing (non-COM)" if command is None else f'"{COMMANDS[command]}"'
     followers = " ".join(str(c) for c in counts[1:])
     return f"step {step:2d}  leader says {said}\ncaptures: leader {counts[0]}, followers {followers}"
 
