@@ -18,9 +18,7 @@ state, metrics, checkpoint and run dir, and gets the numbers it would get traine
 
 from __future__ import annotations
 
-import csv
 import json
-import os
 import signal
 import statistics
 import sys
@@ -48,7 +46,7 @@ from lf_torchrl.learner import (
     seed_config,
     update,
 )
-from lf_torchrl.video import block_videos
+from lf_torchrl.logs import MetricsCSV, log_eval_videos, torchrl_logger
 
 EVAL_COLUMNS = (
     "captures_per_episode",
@@ -56,59 +54,6 @@ EVAL_COLUMNS = (
     "follower_captures_per_episode",
     "follower_sees_prey",
 )
-
-
-class MetricsCSV:
-    """The run's metrics.csv: one row per batch, every metric a column.
-
-    TorchRL's CSV logger (kept beside it) writes one file per metric; reports want one table.
-    """
-
-    def __init__(self, path: Path, rows: list[dict]) -> None:
-        self.path, self.rows = path, rows
-        self._rewrite()
-
-    def append(self, row: dict) -> None:
-        self.rows.append(row)
-        self._rewrite()
-
-    def _rewrite(self) -> None:
-        if not self.rows:
-            return
-        columns = list(dict.fromkeys(k for row in self.rows for k in row))
-        tmp = self.path.with_suffix(".tmp")
-        with tmp.open("w", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=columns)
-            writer.writeheader()
-            writer.writerows(self.rows)
-        tmp.replace(self.path)
-
-
-LOGGERS = ("csv", "tensorboard", "wandb", "none")
-VIDEO_LOGGERS = ("tensorboard", "wandb")  # TorchRL loggers whose log_video shows a video (csv would dump tensors)
-
-
-def _torchrl_logger(cfg: DictConfig, run_dir: Path):
-    """TorchRL's logger for `logger.backend`; a missing package is named with the extra that brings it."""
-    backend = cfg.logger.backend
-    if backend not in LOGGERS:
-        raise ValueError(f"logger.backend={backend!r} is not allowed: one of {LOGGERS}")
-    if backend == "none":
-        return None
-    from torchrl.record.loggers import get_logger
-
-    kwargs = {"project": cfg.logger.project} if backend == "wandb" else {}
-    if not isinstance(cfg.logger.video_games, int) or cfg.logger.video_games < 0:
-        raise ValueError(f"logger.video_games={cfg.logger.video_games!r} is not allowed: a count of games, 0 for none")
-    try:
-        if backend in VIDEO_LOGGERS and cfg.logger.video_games:
-            import moviepy  # noqa: F401  both encode videos with it; checked here, before any work
-
-            for driver in ("SDL_AUDIODRIVER", "SDL_VIDEODRIVER"):  # moviepy 1 starts pygame where it is installed
-                os.environ.setdefault(driver, "dummy")  # headless: no sound card or screen errors in the log
-        return get_logger(backend, logger_name=str(run_dir), experiment_name="torchrl_logs", **kwargs)
-    except ImportError as err:
-        raise ImportError(f"logger={backend} needs its package: pip install -e '.[{backend}]' ({err})") from None
 
 
 class Preemption:
@@ -143,7 +88,7 @@ def train(
         raise ValueError(f"algo.precision={cfg.algo.precision!r} is not allowed: one of {PRECISIONS}")
     for run_dir in run_dirs:
         run_dir.mkdir(parents=True, exist_ok=True)
-    loggers = [_torchrl_logger(cfg, d) for d in run_dirs]  # first: a bad logger setting fails before any work
+    loggers = [torchrl_logger(cfg, d) for d in run_dirs]  # first: a bad logger setting fails before any work
     pop_cfg = cfg.copy()
     pop_cfg.experiment.seeds = len(seeds)
     need = check_memory(pop_cfg)
@@ -245,10 +190,7 @@ def train(
                     per_seed, block_capture_stats(parts.policy, parts.eval_env, TRAIN_EVAL_SEED), strict=True
                 ):
                     row.update({f"eval_{k}": stats[k] for k in EVAL_COLUMNS})
-                if cfg.logger.backend in VIDEO_LOGGERS and cfg.logger.video_games:
-                    clips = block_videos(parts.policy, parts.eval_env, TRAIN_EVAL_SEED, cfg.logger.video_games)
-                    for logger, clip in zip(loggers, clips, strict=True):
-                        logger.log_video("eval/episodes", clip, step=progress.frames, fps=10)
+                log_eval_videos(cfg, loggers, parts.policy, parts.eval_env, TRAIN_EVAL_SEED, progress.frames)
             for m, row in enumerate(per_seed):
                 metrics[m].append(row)
                 if loggers[m] is not None:
