@@ -216,6 +216,7 @@ def analyze_run(run_dir: Path, games: int = 1000, seed: int = EVAL_SEED, overrid
 
     cfg, _, parts = load_trained(run_dir, "lf-analyze", overrides)
     result = {"run": str(run_dir), "reward": cfg.reward.name, "seed": cfg.seed, "games": games}
+    result["overrides"] = overrides or {}
 
     env = LeaderFollowerEnv(cfg.env, cfg.reward, 0, num_envs=games, device=cfg.device, seed=seed)
     base_rollout = rollout(parts.policy, env, seed)

@@ -18,9 +18,14 @@ FAILED_JOBS: list[str] = []  # user errors of this process's sweep jobs, which m
 
 
 def _is_user_error(err: BaseException) -> bool:
-    # checkpoint.CheckpointError too, without importing torch into commands that never load one (lf-report)
-    ckpt = sys.modules.get("lf_torchrl.checkpoint")
-    return isinstance(err, USER_ERRORS) or (ckpt is not None and isinstance(err, ckpt.CheckpointError))
+    # checkpoint.CheckpointError too, without importing torch into commands that never load one (lf-report),
+    # and Hydra's composition errors of a command that composes a config itself (lf-bench train bogus=1)
+    ckpt, hydra_errors = sys.modules.get("lf_torchrl.checkpoint"), sys.modules.get("hydra.errors")
+    return (
+        isinstance(err, USER_ERRORS)
+        or (ckpt is not None and isinstance(err, ckpt.CheckpointError))
+        or (hydra_errors is not None and isinstance(err, hydra_errors.CompactHydraException))
+    )
 
 
 def user_errors(tool: str) -> Callable:
@@ -91,7 +96,7 @@ def _compact_hydra_errors(func: Callable[[], Any], tool: str) -> Any:
     except CompactHydraException as err:
         if os.environ.get("HYDRA_FULL_ERROR") == "1" or os.environ.get("LF_DEBUG") == "1":
             raise
-        cause = str(err.__cause__).splitlines()[0] if err.__cause__ is not None else ""
+        cause = (str(err.__cause__).splitlines() or [""])[0] if err.__cause__ is not None else ""
         what = " ".join(str(err).split("Config search path")[0].split())  # the options, not where they were sought
         print(f"{tool}: error: {what}{f' ({cause})' if cause else ''}", file=sys.stderr)
         raise SystemExit(2) from None

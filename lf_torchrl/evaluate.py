@@ -32,7 +32,8 @@ EVAL_SEED = 20_190_701  # the evaluation games: the same for every run and basel
 def video_run(
     run_dir: Path, games: int, seed: int = EVAL_SEED, random: bool = False, overrides: dict | None = None
 ) -> Path:
-    """`<run>/episodes.gif`: `games` greedy evaluation episodes of the trained run (and random predators)."""
+    """`<run>/episodes.gif` (`<name>.episodes.gif` beside a policy file): `games` greedy evaluation
+    episodes of the trained team, and with `random` the same games under random predators beside them."""
     from lf_torchrl.video import write_gif
 
     cfg, _, trained = load_trained(run_dir, "lf-evaluate", overrides)
@@ -56,6 +57,7 @@ def evaluate_run(
         "algo": cfg.algo.name,
         "seed": cfg.seed,
         "trained_episodes": payload["progress"]["frames"] // env.cfg.max_steps,
+        "overrides": overrides or {},  # env.* keys of another game than the one trained in
         "eval_seed": seed,
         "trained": capture_stats(trained.policy, env, seed, record=record),
     }
@@ -104,6 +106,8 @@ def main(argv: list[str] | None = None) -> None:
             "[env.<key>=<value> with run=], or lf-evaluate run=... video=K [beside_random=1], or "
             f"lf-evaluate run=<run dir> export=<policy file>; got {unknown or args}"
         )
+    if "export" in args and (overrides or set(args) - {"run", "export"}):
+        raise ValueError(f"export= writes the run's actors as they are: no other argument goes with it; got {args}")
     if "export" in args:
         path = export(Path(args["run"]), Path(args["export"]))
         print(f"{path}: the actors of {args['run']}, {path.stat().st_size / 1e3:.0f} KB", file=sys.stderr)

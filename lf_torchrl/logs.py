@@ -4,6 +4,7 @@ the in-training evaluation's scalars and, where the logger shows them, videos.""
 from __future__ import annotations
 
 import csv
+import importlib
 import os
 from pathlib import Path
 
@@ -56,11 +57,11 @@ def torchrl_logger(cfg: DictConfig, run_dir: Path):
     if not isinstance(cfg.logger.video_games, int) or cfg.logger.video_games < 0:
         raise ValueError(f"logger.video_games={cfg.logger.video_games!r} is not allowed: a count of games, 0 for none")
     try:
-        if backend in VIDEO_LOGGERS and cfg.logger.video_games:
-            import moviepy  # noqa: F401  both encode videos with it; checked here, before any work
-
+        if backend in VIDEO_LOGGERS and cfg.logger.video_games:  # both encode videos with moviepy: checked now
             for driver in ("SDL_AUDIODRIVER", "SDL_VIDEODRIVER"):  # moviepy 1 starts pygame where it is installed
                 os.environ.setdefault(driver, "dummy")  # headless: no sound card or screen errors in the log
+            # torch's add_video needs moviepy 1's moviepy.editor (with moviepy 2 it logs nothing, silently)
+            importlib.import_module("moviepy.editor" if backend == "tensorboard" else "moviepy")
         return get_logger(backend, logger_name=str(run_dir), experiment_name="torchrl_logs", **kwargs)
     except ImportError as err:
         raise ImportError(f"logger={backend} needs its package: pip install -e '.[{backend}]' ({err})") from None

@@ -81,7 +81,7 @@ def load_trained(
     source: Path, tool: str = "lf-evaluate", overrides: dict[str, str] | None = None
 ) -> tuple[DictConfig, dict, Parts]:
     """The config, payload and parts (trained actors loaded) of a run dir or a policy file."""
-    policy = source.is_file()
+    policy = is_policy_file(source)
     payload = read(source) if policy else checkpoint.load(source / checkpoint.CHECKPOINT)
     trained_cfg = saved_config(payload["config"])
     cfg = with_overrides(runnable_here(trained_cfg.copy(), tool), overrides or {})
@@ -89,6 +89,9 @@ def load_trained(
     trained = build(cfg)
     state = trained.loss.state_dict()
     weights = payload["actor"] if policy else {k: v for k, v in payload["loss"].items() if k.startswith(ACTOR)}
+    missing = sorted({k for k in state if k.startswith(ACTOR)} - set(weights))
+    if missing:  # a file without some actor would leave it at its random start
+        raise CheckpointError(f"{source}: no weights for {', '.join(missing)}: not a whole team")
     if any(k not in state or state[k].shape != v.shape for k, v in weights.items()):
         diff = [
             f"{k}: trained with {OmegaConf.select(trained_cfg, k)!r}, asked for {value}"
@@ -101,12 +104,18 @@ def load_trained(
     return cfg, payload, trained
 
 
+def is_policy_file(source: Path) -> bool:
+    """A policy file (an existing file, or any `.pt` path) rather than a run dir."""
+    return source.is_file() or source.suffix == ".pt"
+
+
 def output_path(source: Path, name: str, overrides: dict[str, str] | None = None) -> Path:
     """Where a result of `source` goes: `<run>/eval.json`, or `case1.eval.json` beside a policy file;
     overrides tag the name (`eval@view_radius=0.25.json`) so a game's own result is never overwritten."""
-    tag = "".join(f"@{k.removeprefix('env.')}={v}" for k, v in sorted((overrides or {}).items()))
+    values = {k.removeprefix("env."): str(yaml.safe_load(v)).replace("/", "_") for k, v in (overrides or {}).items()}
+    tag = "".join(f"@{k}={v}" for k, v in sorted(values.items()))
     stem, dot, suffix = name.partition(".")
-    if source.is_file():
+    if is_policy_file(source):
         return source.with_name(f"{source.stem}{tag}.{name}")
     return source / f"{stem}{tag}{dot}{suffix}"
 

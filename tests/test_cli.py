@@ -47,6 +47,7 @@ def test_lf_train_user_errors(tmp_path: Path, args: list[str], message: str) -> 
         (analyze.main, ["games=3"], "lf-analyze", "usage: lf-analyze"),
         (report.main, ["sweep=/nowhere"], "lf-report", "sweep=/nowhere: no run dir"),
         (bench.main, ["train", "algo.precision=fp8"], "lf-bench", "algo.precision='fp8' is not allowed"),
+        (bench.main, ["train", "bogus=1"], "lf-bench", "Could not override 'bogus'"),
     ],
 )
 def test_other_commands_user_errors(main, argv: list[str], tool: str, message: str, capsys) -> None:

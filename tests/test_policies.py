@@ -9,7 +9,7 @@ import torch
 
 from lf_torchrl import analyze, evaluate
 from lf_torchrl.checkpoint import CheckpointError
-from lf_torchrl.policies import output_path, read
+from lf_torchrl.policies import load_trained, output_path, read
 
 
 @pytest.fixture(scope="module")
@@ -31,6 +31,7 @@ def policy(trained_run: Path, tmp_path_factory) -> Path:
     evaluate.main([f"run={trained_run}", "episodes=20"])  # its eval.json travels with the export
     path = tmp_path_factory.mktemp("policies") / "case2.pt"
     evaluate.main([f"run={trained_run}", f"export={path}"])
+    evaluate.main([f"run={path}", "episodes=30"])  # -> case2.eval.json, the file's own game
     return path
 
 
@@ -46,7 +47,7 @@ def test_a_policy_file_evaluates_and_analyses_as_its_run(trained_run: Path, poli
     assert policy.stat().st_size < 300_000 and payload["config"]["reward"]["name"] == "case2"
     assert payload["exported_from"] == str(trained_run) and payload["summary"]["episodes"] == 16
     assert payload["eval"]["episodes"] == 20 and "trajectories" not in payload["eval"]
-    assert all(k.startswith("actor_params.") for k in payload["actor"])  # no critics, targets or optimizer
+    assert payload["actor"] and all(k.startswith("actor_params.") for k in payload["actor"])  # no critics, targets
     from_run = evaluate.evaluate_run(trained_run, episodes=30)
     from_file = evaluate.evaluate_run(policy, episodes=30)
     assert output_path(policy, "eval.json") == policy.with_name("case2.eval.json")
@@ -60,9 +61,12 @@ def test_a_policy_file_evaluates_and_analyses_as_its_run(trained_run: Path, poli
 
 def test_a_policy_plays_another_game_of_the_same_shape(policy: Path) -> None:
     own = policy.with_name("case2.eval.json").read_text()
-    evaluate.main([f"run={policy}", "episodes=10", "env.view_radius=0.25"])
+    evaluate.main([f"run={policy}", "episodes=10", "env.view_radius=.25"])
     other = json.loads(policy.with_name("case2@view_radius=0.25.eval.json").read_text())
-    assert other["trained"]["episodes"] == 10 and policy.with_name("case2.eval.json").read_text() == own
+    assert other["trained"]["episodes"] == 10 and other["overrides"] == {"env.view_radius": ".25"}
+    assert policy.with_name("case2.eval.json").read_text() == own and json.loads(own)["overrides"] == {}
+    blind = evaluate.evaluate_run(policy, episodes=10, overrides={"env.view_radius": "0"})
+    assert blind["trained"]["follower_sees_prey"] == 0.0  # the override took effect: followers see nothing
 
 
 def test_a_policy_of_another_game_shape_is_refused_naming_the_key(policy: Path, capsys) -> None:
@@ -72,13 +76,22 @@ def test_a_policy_of_another_game_shape_is_refused_naming_the_key(policy: Path, 
         "its actors take another game shape (env.n_followers: trained with 3, asked for 2)",
     )
     _one_error_line(capsys, lambda: evaluate.main([f"run={policy}", "env.bogus=1"]), "env.bogus=1: only existing env.*")
+    with pytest.raises(ValueError, match=r"algo\.lr_actor=1: only existing env\.\* keys may be overridden"):
+        load_trained(policy, overrides={"algo.lr_actor": "1"})
     _one_error_line(
-        capsys, lambda: analyze.main([f"run={policy}", "algo.lr_actor=1"]), "algo.lr_actor", tool="lf-analyze"
+        capsys,
+        lambda: evaluate.main([f"run={policy.with_name('cas2.pt')}"]),  # a mistyped file, not a run dir
+        f"{policy.with_name('cas2.pt')}: no policy file there",
+    )
+    _one_error_line(
+        capsys,
+        lambda: evaluate.main([f"run={policy}", f"export={policy.with_name('x.pt')}", "env.view_radius=0.2"]),
+        "export= writes the run's actors as they are",
     )
 
 
 def test_export_refuses_an_unfinished_run_and_loading_refuses_a_foreign_file(
-    trained_run: Path, tmp_path: Path, capsys
+    trained_run: Path, policy: Path, tmp_path: Path, capsys
 ) -> None:
     unfinished = tmp_path / "unfinished"
     unfinished.mkdir()
@@ -89,6 +102,10 @@ def test_export_refuses_an_unfinished_run_and_loading_refuses_a_foreign_file(
         f"{unfinished}: not a finished run (no summary.json)",
     )
     assert not (tmp_path / "p.pt").exists()
+    whole = read(policy)
+    torch.save({**whole, "actor": dict(list(whole["actor"].items())[:2])}, tmp_path / "partial.pt")
+    with pytest.raises(CheckpointError, match=r"no weights for actor_params\..*not a whole team"):
+        load_trained(tmp_path / "partial.pt")
     torch.save({"format": 1, "something": torch.zeros(2)}, tmp_path / "foreign.pt")
     (tmp_path / "corrupt.pt").write_bytes(b"not a zip")
     for name, message in (("foreign.pt", "not an lf-torchrl policy file"), ("corrupt.pt", "not a readable policy")):
