@@ -1,0 +1,7 @@
+- reading=prose_case3
+- reward=case3
+- algo=maddpg
+- experiment.seeds=5
+- algo.precision=bf16
+- threads=2
+- resume=auto
