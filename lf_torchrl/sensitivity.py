@@ -170,34 +170,49 @@ def results_md(sweep: Path, columns: dict[str, list[Run]], tested: dict[str, dic
 
 
 def fig_readings(tested: dict[str, dict], path: Path) -> None:
-    """Captures per setting for each reading (grouped bars, 95% CI, seed dots) and the leader's share."""
+    """Captures per setting for each reading (grouped bars, 95% CI, seed dots) and the leader's share.
+    Readings that count captures as events (respawn) get their own axis: their counts are ~7x smaller."""
     from lf_torchrl.figures import pyplot, save_figure
 
     plt = pyplot()
     cols = list(tested)
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13, 4.5))
+    colours = {c: plt.get_cmap("tab10").colors[j % 10] for j, c in enumerate(cols)}
+    steps = [c for c in cols if c not in COUNTED_AS_EVENTS]
+    groups = [g for g in (steps, [c for c in cols if c in COUNTED_AS_EVENTS]) if g]
+    fig, axes = plt.subplots(1, len(groups) + 1, figsize=(6.5 * (len(groups) + 1), 4.5))
     width = 0.8 / len(cols)
-    colours = plt.get_cmap("tab10").colors
+    for ax, group in zip(axes[:-1], groups, strict=True):
+        events = group[0] in COUNTED_AS_EVENTS
+        gw = 0.8 / len(group)
+        for j, c in enumerate(group):
+            label = c
+            for i, s in enumerate(SETTINGS):
+                values = tested[c]["table"][s]["captures_per_100k"]
+                if not values:
+                    continue
+                x = i - 0.4 + gw * (j + 0.5)
+                mean, ci = mean_ci(values)
+                ax.bar(x, mean, gw, yerr=ci, capsize=2, color=colours[c], label=label)
+                label = None  # one legend entry per reading
+                ax.scatter(np.full(len(values), x), values, color="black", s=4, zorder=3)
+        ax.legend(fontsize=8)
+        ax.set_ylabel("capture events per 100,000 steps" if events else "captures (touching steps) per 100,000 steps")
+        ax.set_title("Captures, prey respawns (events)" if events else "Captures per setting and reading")
+    ax2 = axes[-1]
     for j, c in enumerate(cols):
-        label = c
         for i, s in enumerate(SETTINGS):
-            values = tested[c]["table"][s]["captures_per_100k"]
-            if not values:
-                continue
-            x = i - 0.4 + width * (j + 0.5)
-            mean, ci = mean_ci(values)
-            ax.bar(x, mean, width, yerr=ci, capsize=2, color=colours[j % 10], label=label)
-            label = None  # one legend entry per reading
-            ax.scatter(np.full(len(values), x), values, color="black", s=4, zorder=3)
-            share = tested[c]["table"][s]["leader_share"]
-            ax2.bar(x, 0.0 if math.isnan(share) else share, width, color=colours[j % 10])
-    for a in (ax, ax2):
+            if tested[c]["table"][s]["captures_per_100k"]:
+                share = tested[c]["table"][s]["leader_share"]
+                x = i - 0.4 + width * (j + 0.5)
+                ax2.bar(x, 0.0 if math.isnan(share) else share, width, color=colours[c], label=c)
+    for a in axes:
         a.set_xticks(range(len(SETTINGS)), ["Case 1", "Case 2", "Case 3", "non-COM"])
-    ax.legend(fontsize=8)
-    ax.set_ylabel("captures per 100,000 steps (respawn: events)")
-    ax.set_title("Captures per setting and reading: mean, 95% CI, seeds")
+    handles, labels = ax2.get_legend_handles_labels()
+    first = {lab: h for h, lab in reversed(list(zip(handles, labels, strict=True)))}  # one entry per reading
+    ax2.legend([first[c] for c in cols if c in first], [c for c in cols if c in first], fontsize=8)
     ax2.set_ylabel("leader's share of captures")
     ax2.set_title("Who captures: the leader's share")
+    fig.suptitle("mean over seeds, 95% CI, one dot a seed", fontsize=9)
     save_figure(plt, fig, path, 110)
 
 

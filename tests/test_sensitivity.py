@@ -58,8 +58,8 @@ def test_claims_matrix_with_known_answers(tmp_path: Path) -> None:
     text = (sweep / "results.md").read_text()
     assert "Cells with no finished run: narrow_view x case3" in text and "**events**" in text
     assert "iddpg x case2" in text
-    with Image.open(sweep / "fig_readings.png") as img:
-        assert img.size[0] > 2 * img.size[1]
+    with Image.open(sweep / "fig_readings.png") as img:  # three panels: respawn's events get their own axis
+        assert img.size[0] > 4 * img.size[1]
 
 
 def test_lf_report_picks_the_matrix_for_a_sweep_of_readings(tmp_path: Path, capsys) -> None:
