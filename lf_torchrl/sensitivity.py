@@ -108,6 +108,10 @@ def channel(runs: list[Run]) -> dict[str, dict[str, tuple[float, float] | None]]
     return out
 
 
+def _row(column: str) -> str:
+    return f"{column} (events)" if column in COUNTED_AS_EVENTS else column
+
+
 def results_md(sweep: Path, columns: dict[str, list[Run]], tested: dict[str, dict]) -> str:
     cols = list(tested)
     lines = [
@@ -149,7 +153,7 @@ def results_md(sweep: Path, columns: dict[str, list[Run]], tested: dict[str, dic
                 continue
             mean, ci = mean_ci(row["captures_per_100k"])
             cells.append(f"{mean:,.0f} ± {ci:,.0f} ({row['leader_share']:.3f})")
-        lines.append(f"| {c} | " + " | ".join(cells) + " |")
+        lines.append(f"| {_row(c)} | " + " | ".join(cells) + " |")
     lines += ["", "## The channel per reading (lf-analyze; mean ± 95% CI over seeds)", ""]
     lines += ['Cost of forcing every command to "free" (captures per episode lost), speaker and listener bits.', ""]
     lines += ['| reading | setting | seeds | cost of "free" | speaker bits | listener bits |', "|" + " --- |" * 6]
@@ -159,7 +163,7 @@ def results_md(sweep: Path, columns: dict[str, list[Run]], tested: dict[str, dic
                 continue
             fmt = ["-" if v is None else f"{v[0]:.3f} ± {v[1]:.3f}" for v in (ch["speaker_bits"], ch["listener_bits"])]
             free = "-" if ch["free_cost"] is None else f"{ch['free_cost'][0]:.2f} ± {ch['free_cost'][1]:.2f}"
-            lines.append(f"| {c} | {setting} | {ch['seeds']} | {free} | {fmt[0]} | {fmt[1]} |")
+            lines.append(f"| {_row(c)} | {setting} | {ch['seeds']} | {free} | {fmt[0]} | {fmt[1]} |")
     problems = [(c, r) for c, runs in columns.items() for r in runs if r.problem]
     missing = [f"{c} x {s}" for c in cols for s in SETTINGS if not tested[c]["table"][s]["seeds"]]
     lines += ["", "## Missing or unfinished runs (not averaged)", ""]

@@ -57,6 +57,7 @@ def test_claims_matrix_with_known_answers(tmp_path: Path) -> None:
     assert any("narrow_view/case2_maddpg_seed9" in name for name in out["problems"])
     text = (sweep / "results.md").read_text()
     assert "Cells with no finished run: narrow_view x case3" in text and "**events**" in text
+    assert "| respawn (events) |" in text and "| narrow_view |" in text  # event counts are marked per row
     assert "iddpg x case2" in text
     with Image.open(sweep / "fig_readings.png") as img:  # three panels: respawn's events get their own axis
         assert img.size[0] > 4 * img.size[1]
