@@ -204,16 +204,16 @@ def fig_readings(tested: dict[str, dict], path: Path) -> None:
         ax.set_title("Captures, prey respawns (events)" if events else "Captures per setting and reading")
     ax2 = axes[-1]
     for j, c in enumerate(cols):
+        label = c
         for i, s in enumerate(SETTINGS):
             if tested[c]["table"][s]["captures_per_100k"]:
                 share = tested[c]["table"][s]["leader_share"]
                 x = i - 0.4 + width * (j + 0.5)
-                ax2.bar(x, 0.0 if math.isnan(share) else share, width, color=colours[c], label=c)
+                ax2.bar(x, 0.0 if math.isnan(share) else share, width, color=colours[c], label=label)
+                label = None  # one legend entry per reading
     for a in axes:
         a.set_xticks(range(len(SETTINGS)), ["Case 1", "Case 2", "Case 3", "non-COM"])
-    handles, labels = ax2.get_legend_handles_labels()
-    first = {lab: h for h, lab in reversed(list(zip(handles, labels, strict=True)))}  # one entry per reading
-    ax2.legend([first[c] for c in cols if c in first], [c for c in cols if c in first], fontsize=8)
+    ax2.legend(fontsize=8)
     ax2.set_ylabel("leader's share of captures")
     ax2.set_title("Who captures: the leader's share")
     fig.suptitle("mean over seeds, 95% CI, one dot a seed", fontsize=9)
