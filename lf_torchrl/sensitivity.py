@@ -5,7 +5,8 @@ columns: one per reading of MADDPG, plus `iddpg` (decentralised critics under th
 The paper column comes from the sweep's own paper runs or, if it has none, from `paper=`. Each
 column gets `report.claims` (Holm-adjusted within the column) and each claim's effect with its 95%
 CI; written to `<sweep>/results.md` with `fig_readings.png` (captures and the leader's share per
-setting and reading) and the channel per reading from lf-analyze. Missing runs are named, never
+setting and reading), each column's captures against the paper column's per setting (what a reading,
+or IDDPG, changes) and the channel per reading from lf-analyze. Missing runs are named, never
 averaged. A reading of one reward setting (prose_case3: case 3) borrows the paper column's other
 settings, which its keys leave unchanged.
 """
@@ -154,6 +155,20 @@ def results_md(sweep: Path, columns: dict[str, list[Run]], tested: dict[str, dic
             mean, ci = mean_ci(row["captures_per_100k"])
             cells.append(f"{mean:,.0f} ± {ci:,.0f} ({row['leader_share']:.3f})")
         lines.append(f"| {_row(c)} | " + " | ".join(cells) + " |")
+    vs_paper = against_paper(tested)
+    if vs_paper:
+        lines += ["", "## Each column against the paper column, per setting", ""]
+        lines += [
+            "What a reading (or IDDPG) changes: its own runs' captures per 100k minus the paper column's, with the "
+            "95% Welch interval and the two-sided Welch p (each comparison alone, not corrected). Event-counted "
+            "readings are left out (their captures are not touching steps), as are settings a reading borrows.",
+            "",
+            "| column | " + " | ".join(SETTINGS) + " |",
+            "| --- |" + " --- |" * len(SETTINGS),
+        ]
+        for c, rows in vs_paper.items():
+            found = {r["setting"]: f"{r['diff']:+,.0f} ± {r['ci']:,.0f} (p {r['p']:.2g})" for r in rows}
+            lines.append(f"| {c} | " + " | ".join(found.get(s, "-") for s in SETTINGS) + " |")
     lines += ["", "## The channel per reading (lf-analyze; mean ± 95% CI over seeds)", ""]
     lines += ['Cost of forcing every command to "free" (captures per episode lost), speaker and listener bits.', ""]
     lines += ['| reading | setting | seeds | cost of "free" | speaker bits | listener bits |', "|" + " --- |" * 6]
@@ -228,16 +243,18 @@ def sensitivity_report(sweep: Path, paper: Path | None = None) -> dict[str, dict
     tested = matrix(columns)
     fig_readings(tested, sweep / "fig_readings.png")
     (sweep / "results.md").write_text(results_md(sweep, columns, tested))
-    return {"matrix": tested, "problems": {str(r.dir): r.problem for rs in columns.values() for r in rs if r.problem}}
+    return {
+        "matrix": tested,
+        "against_paper": against_paper(tested),
+        "problems": {str(r.dir): r.problem for rs in columns.values() for r in rs if r.problem},
+    }
 
 
-def compare(sweep: Path, against: Path) -> list[dict]:
-    """Captures per 100k steps of `sweep`'s runs against `against`'s, per setting: two-sided Welch
-    test and the difference with its 95% CI; written to `<sweep>/comparison.md`."""
-    a = per_setting([r for r in load_runs(sweep, algo=None, nested=True) if r.eval is not None])
-    b = per_setting([r for r in load_runs(against, algo=None, nested=True) if r.eval is not None])
+def welch_rows(a: dict[str, dict], b: dict[str, dict], settings: tuple[str, ...] = SETTINGS) -> list[dict]:
+    """Captures per 100k of table `a` against table `b` (`per_setting`), per setting with runs on both
+    sides: the means, the difference with its 95% Welch interval and the two-sided Welch p."""
     rows = []
-    for s in SETTINGS:
+    for s in settings:
         x, y = a[s]["captures_per_100k"], b[s]["captures_per_100k"]
         if not x or not y:
             continue
@@ -253,6 +270,28 @@ def compare(sweep: Path, against: Path) -> list[dict]:
                 "p": p,
             }
         )
+    return rows
+
+
+def against_paper(tested: dict[str, dict]) -> dict[str, list[dict]]:
+    """Each column's own runs against the paper column's, per setting (`welch_rows`). Columns that count
+    captures as events, and settings a column borrows from the paper column, are left out."""
+    if "paper" not in tested:
+        return {}
+    paper = tested["paper"]["table"]
+    return {
+        c: welch_rows(t["table"], paper, tuple(s for s in SETTINGS if s not in t["borrowed"]))
+        for c, t in tested.items()
+        if c != "paper" and c not in COUNTED_AS_EVENTS
+    }
+
+
+def compare(sweep: Path, against: Path) -> list[dict]:
+    """Captures per 100k steps of `sweep`'s runs against `against`'s, per setting: two-sided Welch
+    test and the difference with its 95% CI; written to `<sweep>/comparison.md`."""
+    a = per_setting([r for r in load_runs(sweep, algo=None, nested=True) if r.eval is not None])
+    b = per_setting([r for r in load_runs(against, algo=None, nested=True) if r.eval is not None])
+    rows = welch_rows(a, b)
     lines = [
         f"# `{sweep}` against `{against}`",
         "",

@@ -59,6 +59,15 @@ def test_claims_matrix_with_known_answers(tmp_path: Path) -> None:
     assert "Cells with no finished run: narrow_view x case3" in text and "**events**" in text
     assert "| respawn (events) |" in text and "| narrow_view |" in text  # event counts are marked per row
     assert "iddpg x case2" in text
+    # against the paper column: IDDPG's 500 + n (seeds 0-1) vs 1000 + n (seeds 0-3); prose_case3 has only
+    # its own case 3; narrow_view's case 1 is the paper's to the capture; respawn's events are left out
+    vs = {c: {r["setting"]: r for r in rows} for c, rows in out["against_paper"].items()}
+    assert list(vs) == ["narrow_view", "prose_case3", "iddpg"]
+    assert vs["iddpg"]["case1"]["diff"] == (500 + 540) / 2 - (1000 + 1040 + 970 + 1010) / 4
+    assert vs["iddpg"]["case1"]["p"] < 0.01 and list(vs["iddpg"]) == ["case1"]
+    assert list(vs["prose_case3"]) == ["case3"] and vs["prose_case3"]["case3"]["diff"] == 1000
+    assert vs["narrow_view"]["case1"]["diff"] == 0 and vs["narrow_view"]["case1"]["p"] == 1
+    assert "| iddpg | -485 ± " in text and "| prose_case3 | - | - | +1,000 ± " in text
     with Image.open(sweep / "fig_readings.png") as img:  # three panels: respawn's events get their own axis
         assert img.size[0] > 4 * img.size[1]
 
