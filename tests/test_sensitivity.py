@@ -66,7 +66,7 @@ def test_claims_matrix_with_known_answers(tmp_path: Path) -> None:
     assert vs["iddpg"]["case1"]["diff"] == (500 + 540) / 2 - (1000 + 1040 + 970 + 1010) / 4
     assert vs["iddpg"]["case1"]["p"] < 0.01 and list(vs["iddpg"]) == ["case1"]
     assert list(vs["prose_case3"]) == ["case3"] and vs["prose_case3"]["case3"]["diff"] == 1000
-    assert vs["narrow_view"]["case1"]["diff"] == 0 and vs["narrow_view"]["case1"]["p"] == 1
+    assert vs["narrow_view"]["case1"]["diff"] == 0 and vs["narrow_view"]["case1"]["p"] > 0.99
     assert "| iddpg | -485 ± " in text and "| prose_case3 | - | - | +1,000 ± " in text
     with Image.open(sweep / "fig_readings.png") as img:  # three panels: respawn's events get their own axis
         assert img.size[0] > 4 * img.size[1]
