@@ -113,7 +113,9 @@ def _row(column: str) -> str:
     return f"{column} (events)" if column in COUNTED_AS_EVENTS else column
 
 
-def results_md(sweep: Path, columns: dict[str, list[Run]], tested: dict[str, dict]) -> str:
+def results_md(
+    sweep: Path, columns: dict[str, list[Run]], tested: dict[str, dict], vs_paper: dict[str, list[dict]]
+) -> str:
     cols = list(tested)
     lines = [
         f"# Which readings reproduce the paper: `{sweep}`",
@@ -155,7 +157,6 @@ def results_md(sweep: Path, columns: dict[str, list[Run]], tested: dict[str, dic
             mean, ci = mean_ci(row["captures_per_100k"])
             cells.append(f"{mean:,.0f} ± {ci:,.0f} ({row['leader_share']:.3f})")
         lines.append(f"| {_row(c)} | " + " | ".join(cells) + " |")
-    vs_paper = against_paper(tested)
     if vs_paper:
         lines += ["", "## Each column against the paper column, per setting", ""]
         lines += [
@@ -242,10 +243,11 @@ def sensitivity_report(sweep: Path, paper: Path | None = None) -> dict[str, dict
         raise FileNotFoundError(f"sweep={sweep}: no run dir (with a config.yaml) under it")
     tested = matrix(columns)
     fig_readings(tested, sweep / "fig_readings.png")
-    (sweep / "results.md").write_text(results_md(sweep, columns, tested))
+    vs_paper = against_paper(tested)
+    (sweep / "results.md").write_text(results_md(sweep, columns, tested, vs_paper))
     return {
         "matrix": tested,
-        "against_paper": against_paper(tested),
+        "against_paper": vs_paper,
         "problems": {str(r.dir): r.problem for rs in columns.values() for r in rs if r.problem},
     }
 
