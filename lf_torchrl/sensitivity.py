@@ -5,10 +5,10 @@ columns: one per reading of MADDPG, plus `iddpg` (decentralised critics under th
 The paper column comes from the sweep's own paper runs or, if it has none, from `paper=`. Each
 column gets `report.claims` (Holm-adjusted within the column) and each claim's effect with its 95%
 CI; written to `<sweep>/results.md` with `fig_readings.png` (captures and the leader's share per
-setting and reading), each column's captures against the paper column's per setting (what a reading,
-or IDDPG, changes) and the channel per reading from lf-analyze. Missing runs are named, never
-averaged. A reading of one reward setting (prose_case3: case 3) borrows the paper column's other
-settings, which its keys leave unchanged.
+setting and reading), each column's captures against its base column's per setting (the paper
+column's, or respawn's for respawn_narrow: what a reading, or IDDPG, changes) and the channel per
+reading from lf-analyze. Missing runs are named, never averaged. A reading of one reward setting
+(prose_case3: case 3) borrows the paper column's other settings, which its keys leave unchanged.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ from lf_torchrl.results import SETTINGS, Run, claims, load_runs, mean_ci, per_se
 
 COLUMNS = ("paper", "respawn", "narrow_view", "respawn_narrow", "prose_case3", "iddpg")
 COUNTED_AS_EVENTS = ("respawn", "respawn_narrow")  # a capture moves the prey: captures are events, not steps
+BASE = {"respawn_narrow": "respawn"}  # the column a column's captures are compared with; the rest: paper
 
 
 def column_of(run: Run) -> str:
@@ -114,7 +115,7 @@ def _row(column: str) -> str:
 
 
 def results_md(
-    sweep: Path, columns: dict[str, list[Run]], tested: dict[str, dict], vs_paper: dict[str, list[dict]]
+    sweep: Path, columns: dict[str, list[Run]], tested: dict[str, dict], vs_base: dict[str, dict]
 ) -> str:
     cols = list(tested)
     lines = [
@@ -157,19 +158,21 @@ def results_md(
             mean, ci = mean_ci(row["captures_per_100k"])
             cells.append(f"{mean:,.0f} ± {ci:,.0f} ({row['leader_share']:.3f})")
         lines.append(f"| {_row(c)} | " + " | ".join(cells) + " |")
-    if vs_paper:
-        lines += ["", "## Each column against the paper column, per setting", ""]
+    if vs_base:
+        lines += ["", "## Each column against its base column, per setting", ""]
         lines += [
-            "What a reading (or IDDPG) changes: its own runs' captures per 100k minus the paper column's, with the "
-            "95% Welch interval and the two-sided Welch p (each comparison alone, not corrected). Event-counted "
-            "readings are left out (their captures are not touching steps), as are settings a reading borrows.",
+            "What a reading (or IDDPG) changes: its own runs' captures per 100k minus its base column's (the "
+            "paper column; respawn for respawn_narrow, so that events meet events), with the 95% Welch interval "
+            "and the two-sided Welch p (each comparison alone, not corrected). Settings a reading borrows are "
+            "left out.",
             "",
-            "| column | " + " | ".join(SETTINGS) + " |",
-            "| --- |" + " --- |" * len(SETTINGS),
+            "| column | against | " + " | ".join(SETTINGS) + " |",
+            "| --- | --- |" + " --- |" * len(SETTINGS),
         ]
-        for c, rows in vs_paper.items():
-            found = {r["setting"]: f"{r['diff']:+,.0f} ± {r['ci']:,.0f} (p {r['p']:.2g})" for r in rows}
-            lines.append(f"| {c} | " + " | ".join(found.get(s, "-") for s in SETTINGS) + " |")
+        for c, against in vs_base.items():
+            found = {r["setting"]: f"{r['diff']:+,.0f} ± {r['ci']:,.0f} (p {r['p']:.2g})" for r in against["rows"]}
+            cells = " | ".join(found.get(s, "-") for s in SETTINGS)
+            lines.append(f"| {_row(c)} | {_row(against['base'])} | {cells} |")
     lines += ["", "## The channel per reading (lf-analyze; mean ± 95% CI over seeds)", ""]
     lines += ['Cost of forcing every command to "free" (captures per episode lost), speaker and listener bits.', ""]
     lines += ['| reading | setting | seeds | cost of "free" | speaker bits | listener bits |', "|" + " --- |" * 6]
@@ -243,11 +246,11 @@ def sensitivity_report(sweep: Path, paper: Path | None = None) -> dict[str, dict
         raise FileNotFoundError(f"sweep={sweep}: no run dir (with a config.yaml) under it")
     tested = matrix(columns)
     fig_readings(tested, sweep / "fig_readings.png")
-    vs_paper = against_paper(tested)
-    (sweep / "results.md").write_text(results_md(sweep, columns, tested, vs_paper))
+    vs_base = against_base(tested)
+    (sweep / "results.md").write_text(results_md(sweep, columns, tested, vs_base))
     return {
         "matrix": tested,
-        "against_paper": vs_paper,
+        "against_base": vs_base,
         "problems": {str(r.dir): r.problem for rs in columns.values() for r in rs if r.problem},
     }
 
@@ -275,17 +278,19 @@ def welch_rows(a: dict[str, dict], b: dict[str, dict], settings: tuple[str, ...]
     return rows
 
 
-def against_paper(tested: dict[str, dict]) -> dict[str, list[dict]]:
-    """Each column's own runs against the paper column's, per setting (`welch_rows`). Columns that count
-    captures as events, and settings a column borrows from the paper column, are left out."""
-    if "paper" not in tested:
-        return {}
-    paper = tested["paper"]["table"]
-    return {
-        c: welch_rows(t["table"], paper, tuple(s for s in SETTINGS if s not in t["borrowed"]))
-        for c, t in tested.items()
-        if c != "paper" and c not in COUNTED_AS_EVENTS
-    }
+def against_base(tested: dict[str, dict]) -> dict[str, dict]:
+    """Each column's own runs against its base column's (`BASE`: the paper column, or respawn for
+    respawn_narrow, so that events meet events), per setting (`welch_rows`). Left out: settings a column
+    borrows from the paper column, columns whose base has no runs, and respawn (events against steps)."""
+    out = {}
+    for c, t in tested.items():
+        base = BASE.get(c, "paper")
+        events_meet_steps = (c in COUNTED_AS_EVENTS) != (base in COUNTED_AS_EVENTS)  # respawn: no base
+        if c == "paper" or base not in tested or events_meet_steps:
+            continue
+        settings = tuple(s for s in SETTINGS if s not in t["borrowed"])
+        out[c] = {"base": base, "rows": welch_rows(t["table"], tested[base]["table"], settings)}
+    return out
 
 
 def compare(sweep: Path, against: Path) -> list[dict]:

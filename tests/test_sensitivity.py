@@ -33,6 +33,8 @@ def _sweeps(tmp_path: Path) -> tuple[Path, Path]:
             _reading_run(sweep, "respawn", setting, seed, per + n, 0.8 if setting == "case1" else 0.1)
             if setting != "case3":  # narrow_view: case3 never ran
                 _reading_run(sweep, "narrow_view", setting, seed, 1000 + n, 0.05)
+            # respawn_narrow: respawn's events, but case 2 loses 300 of them
+            _reading_run(sweep, "respawn_narrow", setting, seed, per + n - (300 if setting == "case2" else 0), 0.1)
         _reading_run(sweep, "prose_case3", "case3", seed, 2000 + n, 0.05)
         if seed < 2:
             _run(sweep, "case1", seed, 500 + n, 0.02, algo="iddpg")  # the paper reading, decentralised critics
@@ -44,7 +46,7 @@ def test_claims_matrix_with_known_answers(tmp_path: Path) -> None:
     sweep, paper = _sweeps(tmp_path)
     out = sensitivity_report(sweep, paper)
     m = out["matrix"]
-    assert list(m) == ["paper", "respawn", "narrow_view", "prose_case3", "iddpg"]
+    assert list(m) == ["paper", "respawn", "narrow_view", "respawn_narrow", "prose_case3", "iddpg"]
     assert not m["paper"]["claims"][CASE1_BEATS_NONCOM]["holds_holm"]
     assert m["respawn"]["claims"][CASE1_BEATS_NONCOM]["holds_holm"]
     assert m["respawn"]["claims"][CASE1_BEATS_NONCOM]["effect"] == 2700  # 3000 + n vs 300 + n, same noise
@@ -59,15 +61,19 @@ def test_claims_matrix_with_known_answers(tmp_path: Path) -> None:
     assert "Cells with no finished run: narrow_view x case3" in text and "**events**" in text
     assert "| respawn (events) |" in text and "| narrow_view |" in text  # event counts are marked per row
     assert "iddpg x case2" in text
-    # against the paper column: IDDPG's 500 + n (seeds 0-1) vs 1000 + n (seeds 0-3); prose_case3 has only
-    # its own case 3; narrow_view's case 1 is the paper's to the capture; respawn's events are left out
-    vs = {c: {r["setting"]: r for r in rows} for c, rows in out["against_paper"].items()}
-    assert list(vs) == ["narrow_view", "prose_case3", "iddpg"]
+    # against the base column: IDDPG's 500 + n (seeds 0-1) vs the paper's 1000 + n (seeds 0-3); prose_case3
+    # has only its own case 3; narrow_view's case 1 is the paper's to the capture; respawn_narrow's events
+    # meet respawn's; respawn (events) has no base
+    vs = {c: {r["setting"]: r for r in a["rows"]} for c, a in out["against_base"].items()}
+    assert list(vs) == ["narrow_view", "respawn_narrow", "prose_case3", "iddpg"]
+    assert {c: a["base"] for c, a in out["against_base"].items()}["respawn_narrow"] == "respawn"
+    assert [vs["respawn_narrow"][s]["diff"] for s in ("case1", "case2", "case3", "noncom")] == [0, -300, 0, 0]
     assert vs["iddpg"]["case1"]["diff"] == (500 + 540) / 2 - (1000 + 1040 + 970 + 1010) / 4
     assert vs["iddpg"]["case1"]["p"] < 0.01 and list(vs["iddpg"]) == ["case1"]
     assert list(vs["prose_case3"]) == ["case3"] and vs["prose_case3"]["case3"]["diff"] == 1000
     assert vs["narrow_view"]["case1"]["diff"] == 0 and vs["narrow_view"]["case1"]["p"] > 0.99
-    assert "| iddpg | -485 ± " in text and "| prose_case3 | - | - | +1,000 ± " in text
+    assert "| iddpg | paper | -485 ± " in text and "| prose_case3 | paper | - | - | +1,000 ± " in text
+    assert "| respawn_narrow (events) | respawn (events) | +0 ± 50 (p 1) | -300 ± 50 (p " in text
     with Image.open(sweep / "fig_readings.png") as img:  # three panels: respawn's events get their own axis
         assert img.size[0] > 4 * img.size[1]
 
