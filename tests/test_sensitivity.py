@@ -66,7 +66,7 @@ def test_claims_matrix_with_known_answers(tmp_path: Path) -> None:
     # meet respawn's; respawn (events) has no base
     vs = {c: {r["setting"]: r for r in a["rows"]} for c, a in out["against_base"].items()}
     assert list(vs) == ["narrow_view", "respawn_narrow", "prose_case3", "iddpg"]
-    assert {c: a["base"] for c, a in out["against_base"].items()}["respawn_narrow"] == "respawn"
+    assert out["against_base"]["respawn_narrow"]["base"] == "respawn"
     assert [vs["respawn_narrow"][s]["diff"] for s in ("case1", "case2", "case3", "noncom")] == [0, -300, 0, 0]
     assert vs["iddpg"]["case1"]["diff"] == (500 + 540) / 2 - (1000 + 1040 + 970 + 1010) / 4
     assert vs["iddpg"]["case1"]["p"] < 0.01 and list(vs["iddpg"]) == ["case1"]
