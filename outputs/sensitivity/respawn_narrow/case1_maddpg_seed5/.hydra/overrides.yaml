@@ -1,0 +1,8 @@
+- reading=respawn_narrow
+- reward=case1
+- algo=maddpg
+- seed=5
+- experiment.seeds=5
+- algo.precision=bf16
+- threads=2
+- resume=auto
