@@ -1,0 +1,8 @@
+- reading=paper
+- reward=noncom
+- algo=iddpg
+- seed=5
+- experiment.seeds=5
+- algo.precision=bf16
+- threads=2
+- resume=auto
