@@ -38,6 +38,16 @@ def _same_params(a: Path, b: Path) -> None:
     assert all(torch.equal(pa[k], pb[k]) for k in pa)
 
 
+def test_the_suite_and_its_subprocesses_run_from_an_empty_home() -> None:
+    """tests/conftest.py: HOME is a new dir of the suite's own, not the user's, in every process it starts."""
+    import pwd
+
+    real = Path(pwd.getpwuid(os.getuid()).pw_dir)
+    seen = subprocess.run([sys.executable, "-c", "import pathlib; print(pathlib.Path.home())"], capture_output=True)
+    home = Path(seen.stdout.decode().strip())
+    assert home == Path.home() != real and home.name.startswith("lf-home-")
+
+
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
 def test_a_preempted_job_rerun_with_resume_auto_ends_as_if_never_stopped(tmp_path: Path, sig: int) -> None:
     straight = tmp_path / "straight"
@@ -51,6 +61,7 @@ def test_a_preempted_job_rerun_with_resume_auto_ends_as_if_never_stopped(tmp_pat
     assert not (cut / "summary.json").exists()
     if sig == signal.SIGTERM:  # a last checkpoint at the end of the batch, then exit 128 + 15
         assert proc.returncode == 143 and "SIGTERM: checkpointed at episode" in err
+        assert err.rstrip().endswith(f"finish it with: lf-train resume={cut}")  # a lone run: resume=<its dir>
         at = checkpoint.load(cut / "checkpoint.pt")["progress"]["batches"]
         assert at == len((cut / "metrics.csv").read_text().splitlines()) - 1  # nothing after it was lost
     else:
@@ -97,10 +108,17 @@ def test_slurm_preset_sizes_the_job_from_the_run() -> None:
 
 
 def test_ray_launcher_on_a_local_cluster(tmp_path: Path) -> None:
-    """A Ray head with 2 CPUs started here, the sweep's two runs sent to it, the cluster stopped after."""
+    """A Ray head with 2 CPUs started here, the sweep's two runs sent to it, the cluster stopped after.
+
+    From the suite's empty home (tests/conftest.py), as on a machine that never ran Ray: ray 2.61 turns token
+    authentication on, so the token is made first, as the README tells a user (`ray get-auth-token --generate`
+    writes ~/.ray/auth_token, where `ray start` and the launcher's `ray.init` find it)."""
     ray = Path(sys.executable).with_name("ray")
+    assert not (Path.home() / ".ray").exists()
     short = tempfile.mkdtemp(prefix="ray")  # Ray's unix sockets live here: pytest's tmp_path is too long a path
     env = {**os.environ, "RAY_TMPDIR": short}
+    token = subprocess.run([str(ray), "get-auth-token", "--generate"], env=env, capture_output=True, timeout=120)
+    assert token.returncode == 0 and (Path.home() / ".ray" / "auth_token").is_file(), token.stderr[-2000:]
     start = subprocess.run(
         [str(ray), "start", "--head", "--node-ip-address=127.0.0.1", "--num-cpus=2", "--include-dashboard=false"],
         env=env,
@@ -131,3 +149,4 @@ def test_ray_launcher_on_a_local_cluster(tmp_path: Path) -> None:
     finally:
         subprocess.run([str(ray), "stop", "--force"], env=env, capture_output=True, timeout=120)
         shutil.rmtree(short, ignore_errors=True)
+        shutil.rmtree(Path.home() / ".ray", ignore_errors=True)

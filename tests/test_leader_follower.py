@@ -141,6 +141,36 @@ def test_non_finite_action_is_refused(key: tuple[str, str]) -> None:
         env.step(td)
 
 
+@pytest.mark.parametrize("dtype", [torch.int64, torch.bool])
+def test_an_integer_or_bool_one_hot_command_steps_exactly_like_the_float_one(dtype: torch.dtype) -> None:
+    """TorchRL's `OneHotCategorical` samples the one-hot command as int64: a valid command, read exactly."""
+    outs = []
+    for as_dtype in (torch.float32, dtype):
+        env = LeaderFollowerEnv(num_envs=7, seed=0)
+        td = env.reset()
+        for step in range(5):
+            actions = zero_actions(env).update(td.select(*env.observation_keys))
+            actions["leader", "action"] = torch.full((7, 1, 2), 0.3)
+            actions["followers", "action"] = torch.full((7, 3, 2), -0.2)
+            actions["leader", "command"] = torch.nn.functional.one_hot((torch.arange(7) + step) % 7, 7)[:, None].to(
+                as_dtype
+            )
+            td = env.step(actions)["next"]
+        outs.append(td)
+    assert (outs[0] == outs[1]).all()
+
+
+@pytest.mark.parametrize("value", [[0, 2, 0, 0, 0, 0, 0], [1, 1, 0, 0, 0, 0, 0], [0] * 7, [-1, 1, 1, 0, 0, 0, 0]])
+def test_a_non_one_hot_integer_command_is_refused_naming_the_key(value: list[int]) -> None:
+    env = LeaderFollowerEnv(seed=0)
+    td = env.rand_action(env.reset())
+    td["leader", "command"] = torch.tensor(value).view(1, 1, 7)
+    with pytest.raises(
+        ValueError, match=re.escape("action ('leader', 'command') has dtype torch.int64 but is not one-hot")
+    ):
+        env.step(td)
+
+
 def test_episodes_are_truncated_at_max_steps() -> None:
     env = LeaderFollowerEnv({"max_steps": 5}, num_envs=2, seed=0)
     rollout = env.rollout(12, break_when_any_done=False)

@@ -300,11 +300,20 @@ class LeaderFollowerEnv(GameStateAccess, EnvBase):
     # ---------------------------------------------------------------- game pieces
 
     def _as_state_dtype(self, *actions: torch.Tensor) -> list[torch.Tensor]:
-        """Actions in the game's dtype (numpy's float64 included); a non-float or non-finite one is refused."""
+        """Actions in the game's dtype (numpy's float64 included); a non-float or non-finite one is refused,
+        but for an integer or bool command that is one-hot (what TorchRL's `OneHotCategorical` samples)."""
         out = []
         for key, value in zip(
             (("leader", "action"), ("followers", "action"), ("leader", "command")), actions, strict=True
         ):
+            if key == ("leader", "command") and not value.is_floating_point():
+                one_hot = ((value == 0) | (value == 1)).all() and (value.sum(-1) == 1).all()
+                if not bool(one_hot):
+                    raise ValueError(
+                        f"action {key} has dtype {value.dtype} but is not one-hot: an integer or bool command "
+                        f"needs exactly one 1 among its {N_COMMANDS} entries (a float command is read by its argmax)"
+                    )
+                value = value.to(self._pos.dtype)
             if not value.is_floating_point():
                 raise ValueError(
                     f"action {key} has dtype {value.dtype}: a float tensor is expected ({self._pos.dtype})"

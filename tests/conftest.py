@@ -1,0 +1,29 @@
+"""The suite runs from a fresh, empty home, as on a new user's machine."""
+
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+# What a developer's environment may hold that a new user's does not: logins, tokens, cluster addresses.
+LEAKY_PREFIXES = ("WANDB_", "RAY_", "SLURM_", "SUBMITIT_")
+
+
+def pytest_configure(config) -> None:
+    """Point HOME and the XDG dirs at a new empty dir before any test runs, so nothing an earlier command
+    left in a home (a Ray token, a wandb login, a cache, a config) can make a test pass here and fail for a
+    user; subprocesses the tests start inherit it. (pip keeps the real home: on this project's machines
+    ~/.config/pip names where the CPU build of torch lies.)"""
+    home = Path(tempfile.mkdtemp(prefix="lf-home-"))
+    config._lf_home = home
+    os.environ["HOME"] = str(home)
+    for var, sub in (("XDG_CACHE_HOME", ".cache"), ("XDG_CONFIG_HOME", ".config"), ("XDG_DATA_HOME", ".local/share")):
+        os.environ[var] = str(home / sub)
+    for var in [v for v in os.environ if v.startswith(LEAKY_PREFIXES)]:
+        del os.environ[var]
+
+
+def pytest_unconfigure(config) -> None:
+    home = getattr(config, "_lf_home", None)
+    if home is not None:
+        shutil.rmtree(home, ignore_errors=True)
