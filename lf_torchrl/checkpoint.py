@@ -144,9 +144,15 @@ def set_rng_state(state: dict[str, Any]) -> None:
 
 
 def save_checkpoints(
-    paths: list[Path], cfg: DictConfig, parts: Parts, progress: Progress, rows: list[list[dict]]
+    paths: list[Path],
+    cfg: DictConfig,
+    parts: Parts,
+    progress: Progress,
+    rows: list[list[dict]],
+    provenance: list[dict] | None = None,
 ) -> None:
-    """One checkpoint per seed, each exactly what a run of that seed alone would write."""
+    """One checkpoint per seed, each exactly what a run of that seed alone would write; `provenance`: what
+    trained each stretch of the run so far (`lf_torchrl.provenance`)."""
     M = len(parts.seeds)
     loss, actor_opt, critic_opt = parts.loss.state_dict(), parts.actor_opt.state_dict(), parts.critic_opt.state_dict()
     items = []
@@ -160,6 +166,7 @@ def save_checkpoints(
             "env": parts.env.game_state(m),
             "rng": {**rng_state(), "learner": parts.generators[m].get_state()},
             "metrics": rows[m],
+            "provenance": provenance or [],
         }
         if cfg.experiment.save_buffer:
             payload["buffer"] = parts.buffers[m].state_dict()

@@ -83,7 +83,7 @@ def results_md(
         "Greedy evaluation, 100,000 steps per run (2,000 episodes of 50, fixed seed, no curriculum).",
         "Mean over seeds with a 95% t interval; random = random-action predators in the same games.",
         "",
-        "| setting | seeds | captures / 100k steps | 95% CI | leader share | random / 100k |",
+        "| setting | seeds | captures / 100k steps | 95% CI | leader share (mean of seeds') | random / 100k |",
         "| --- | --- | --- | --- | --- | --- |",
     ]
     for setting in SETTINGS:
@@ -193,15 +193,12 @@ def main(argv: list[str] | None = None) -> None:
         paper = Path(args["paper"]) if "paper" in args else None
         out = sensitivity_report(sweep, paper)
         cols = list(out["matrix"])
-        print(f"{'claim (holds after Holm: Y)':<42}" + "".join(f"{c:>16}" for c in cols), file=sys.stderr)
+        print(f"{'claim (holds after Holm: Y; rep: repeat)':<42}" + "".join(f"{c:>16}" for c in cols), file=sys.stderr)
         for i, claim in enumerate(out["matrix"][cols[0]]["claims"]):
+            found = [out["matrix"][c]["claims"][i] for c in cols]
             cells = (
-                "n/a"
-                if math.isnan(out["matrix"][c]["claims"][i]["p"])
-                else "Y"
-                if out["matrix"][c]["claims"][i]["holds_holm"]
-                else "-"
-                for c in cols
+                "n/a" if math.isnan(x["p"]) else "rep" if x["repeat"] else "Y" if x["holds_holm"] else "-"
+                for x in found
             )
             print(f"{claim['claim']:<42}" + "".join(f"{v:>16}" for v in cells), file=sys.stderr)
         for name, problem in out["problems"].items():

@@ -2,7 +2,8 @@
 
 `load_runs` finds every run dir (a `config.yaml`) under a sweep and says what each is missing;
 `per_setting` gives each setting's captures per 100,000 greedy steps and capture shares over seeds;
-`claims` tests the paper's claims (V-C) over seeds, one-sided, alone and Holm-corrected.
+`claims` tests the paper's claims (V-C) over seeds, one-sided, alone and Holm-corrected: captures with
+Welch's t (a rank test beside it), shares with an exact sign test over seeds.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ class Run:
     analysis: dict | None = None  # lf-analyze's analysis.json, when there is one
     curve: list[tuple[float, float]] = field(default_factory=list)  # (episodes, greedy captures per episode)
     wall_s: float | None = None  # the training loop's seconds, from summary.json
+    provenance: dict | None = None  # what trained it (summary.json; lf_torchrl/provenance.py)
     problem: str | None = None  # why this run is not in the averages
 
 
@@ -66,7 +68,7 @@ def load_runs(sweep: Path, algo: str | None = "maddpg", nested: bool = False) ->
             try:
                 run.eval = json.loads(eval_path.read_text())
                 done = json.loads(summary.read_text())
-                finished, run.wall_s = done.get("episodes"), done.get("wall_s")
+                finished, run.wall_s, run.provenance = done.get("episodes"), done.get("wall_s"), done.get("provenance")
                 if run.wall_s is not None:  # seeds trained together share one loop: each its share of it
                     run.wall_s /= len(done.get("trained_with_seeds") or [run.seed])
             except json.JSONDecodeError as err:
@@ -117,7 +119,8 @@ def per_setting(runs: list[Run]) -> dict[str, dict]:
             "leader_share_per_seed": [sh for sh, _ in shares],
             "follower_share_per_seed": [1.0 - sh for sh, _ in shares],
             "seeds_without_captures": [r.seed for r, t in zip(good, total, strict=True) if t <= 0],
-            "leader_share": float(np.sum(leader) / np.sum(total)) if np.sum(total) > 0 else math.nan,
+            # One share estimator everywhere: the mean of the seeds' shares (the tests' unit is the seed).
+            "leader_share": float(np.mean([sh for sh, _ in shares])) if shares else math.nan,
             "random_per_100k": random_100k,
         }
     return table
@@ -132,12 +135,37 @@ def welch(a: list[float], b: list[float], greater: bool = True) -> tuple[float, 
     return p, bool(p < ALPHA)
 
 
-def one_sample(values: list[float], threshold: float) -> tuple[float, bool]:
-    """One-sided t-test p-value that mean(values) > threshold, and whether it holds at ALPHA."""
-    if len(values) < 2:
+def rank(a: list[float], b: list[float]) -> float:
+    """One-sided Mann-Whitney U p-value that a tends to exceed b (exact for small samples): the rank test
+    beside Welch, robust to a seed far from the rest."""
+    if len(a) < 2 or len(b) < 2:
+        return math.nan
+    return float(stats.mannwhitneyu(a, b, alternative="greater").pvalue)
+
+
+def sign_test(shares: list[float], threshold: float = 0.5) -> tuple[float, bool]:
+    """Exact one-sided sign test over seeds that most seeds' share exceeds `threshold`, and whether it holds
+    at ALPHA. A seed's share is bounded and, across seeds, often bimodal: the seed is the unit, counted
+    above or below the threshold (ties dropped), not averaged into a t statistic whose tiny variance would
+    make a tiny p. With n seeds the smallest p is 2^-n (10 seeds: 0.00098)."""
+    above = sum(s > threshold for s in shares)
+    n = sum(s != threshold for s in shares)
+    if n < 2:
         return math.nan, False
-    p = float(stats.ttest_1samp(values, threshold, alternative="greater").pvalue)
+    p = float(stats.binomtest(above, n, 0.5, alternative="greater").pvalue)
     return p, bool(p < ALPHA)
+
+
+def share_interval(shares: list[float]) -> tuple[float, float, float]:
+    """Mean of the seeds' shares and its 95% percentile-bootstrap interval over seeds (fixed resampling
+    seed, so a report is reproducible); NaN bounds with fewer than 2 seeds. Stays inside [0, 1]."""
+    x = np.asarray(shares, dtype=float)
+    if len(x) < 2:
+        return (float(x.mean()) if len(x) else math.nan), math.nan, math.nan
+    if np.ptp(x) == 0:
+        return float(x[0]), float(x[0]), float(x[0])
+    res = stats.bootstrap((x,), np.mean, n_resamples=9999, method="percentile", rng=np.random.default_rng(0))
+    return float(x.mean()), float(res.confidence_interval.low), float(res.confidence_interval.high)
 
 
 def holm(pvalues: list[float]) -> list[float]:
@@ -155,28 +183,35 @@ def holm(pvalues: list[float]) -> list[float]:
 
 
 def claims(table: dict[str, dict]) -> list[dict]:
-    """The paper's claims (V-C), each with its test over seeds."""
-    out = []
-    non = table["noncom"]["captures_per_100k"]
-    for case in ("case1", "case2", "case3"):
-        p, holds = welch(table[case]["captures_per_100k"], non)
-        out.append(
-            {"claim": f"{case} captures more than non-COM", "test": "Welch t, one-sided", "p": p, "holds": holds}
-        )
-    p, holds = one_sample(table["case1"]["leader_share_per_seed"], 0.5)
-    out.append(
-        {"claim": "case1: most captures are the leader's", "test": "t, leader share > 0.5", "p": p, "holds": holds}
-    )
-    p, holds = one_sample(table["case2"]["follower_share_per_seed"], 0.5)
-    out.append(
-        {"claim": "case2: most captures are the followers'", "test": "t, follower share > 0.5", "p": p, "holds": holds}
-    )
-    for other in ("case1", "case2"):
-        p, holds = welch(table["case3"]["captures_per_100k"], table[other]["captures_per_100k"])
-        out.append({"claim": f"case3 captures more than {other}", "test": "Welch t, one-sided", "p": p, "holds": holds})
-    for c, p_holm in zip(out, holm([c["p"] for c in out]), strict=True):
-        c["p_holm"], c["holds_holm"] = p_holm, bool(p_holm < ALPHA)
-    return out
+    """The paper's claims (V-C), each with its test over seeds and the settings it reads. Captures: Welch's
+    t, one-sided, with the Mann-Whitney rank test's p beside it (`p_rank`); shares: the exact sign test.
+    Holm's correction runs over the claims given (`holm_over`)."""
+
+    def captures(a: str, b: str, name: str) -> dict:
+        x, y = table[a]["captures_per_100k"], table[b]["captures_per_100k"]
+        p, holds = welch(x, y)
+        return {"claim": name, "test": "Welch t, one-sided", "settings": (a, b), "p": p, "holds": holds,
+                "p_rank": rank(x, y)}  # fmt: skip
+
+    def share(setting: str, who: str, name: str) -> dict:
+        p, holds = sign_test(table[setting][f"{who}_share_per_seed"])
+        return {"claim": name, "test": f"sign test, {who} share > 0.5", "settings": (setting,), "p": p,
+                "holds": holds, "p_rank": math.nan}  # fmt: skip
+
+    out = [captures(case, "noncom", f"{case} captures more than non-COM") for case in ("case1", "case2", "case3")]
+    out.append(share("case1", "leader", "case1: most captures are the leader's"))
+    out.append(share("case2", "follower", "case2: most captures are the followers'"))
+    out += [captures("case3", other, f"case3 captures more than {other}") for other in ("case1", "case2")]
+    return holm_over(out, [True] * len(out))
+
+
+def holm_over(tested: list[dict], family: list[bool]) -> list[dict]:
+    """Holm-adjust the claims in the family (`p_holm`, `holds_holm`); the rest get NaN and no verdict."""
+    adjusted = iter(holm([c["p"] for c, own in zip(tested, family, strict=True) if own]))
+    for c, own in zip(tested, family, strict=True):
+        c["p_holm"] = next(adjusted) if own else math.nan
+        c["holds_holm"] = bool(c["p_holm"] < ALPHA)
+    return tested
 
 
 def intervention_table(runs: list[Run]) -> dict[str, dict[str, tuple[float, float]]]:

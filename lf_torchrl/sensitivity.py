@@ -20,11 +20,27 @@ import numpy as np
 from scipy import stats
 
 from lf_torchrl.config import READINGS_FOR_ONE_REWARD
-from lf_torchrl.results import SETTINGS, Run, claims, load_runs, mean_ci, per_setting
+from lf_torchrl.results import SETTINGS, Run, claims, holm_over, load_runs, mean_ci, per_setting, share_interval
 
 COLUMNS = ("paper", "respawn", "narrow_view", "respawn_narrow", "prose_case3", "iddpg")
 COUNTED_AS_EVENTS = ("respawn", "respawn_narrow")  # a capture moves the prey: captures are events, not steps
 BASE = {"respawn_narrow": "respawn"}  # the column a column's captures are compared with; the rest: paper
+# Cells topped up from 5 to 10 seeds because a verdict's p fell between 0.01 and 0.2 (optional stopping: their
+# p values are optimistic). From issue 22 on, n = 10 a cell is fixed in advance and nothing is topped up by p.
+TOPPED_UP_BY_P = (
+    "narrow_view x case1",
+    "narrow_view x case3",
+    "respawn x case1",
+    "respawn x case2",
+    "respawn x case3",
+    "respawn x noncom",
+    "respawn_narrow x case1",
+    "respawn_narrow x case2",
+    "respawn_narrow x case3",
+    "respawn_narrow x noncom",
+    "iddpg x case1",
+    "iddpg x noncom",
+)
 
 
 def column_of(run: Run) -> str:
@@ -43,12 +59,17 @@ def welch_diff(a: list[float], b: list[float]) -> tuple[float, float]:
     return float(np.mean(a) - np.mean(b)), float(stats.t.ppf(0.975, df) * math.sqrt(va + vb))
 
 
-def effects(table: dict[str, dict]) -> list[tuple[float, float, str]]:
-    """Each claim's effect (value, 95% half-width, unit), in `report.claims` order."""
+def effects(table: dict[str, dict]) -> list[tuple[float, float | tuple[float, float], str]]:
+    """Each claim's effect, in `report.claims` order: a capture difference with its 95% Welch half-width, or
+    the mean of the seeds' shares with its 95% bootstrap interval (low, high)."""
     cap = {s: table[s]["captures_per_100k"] for s in SETTINGS}
+
+    def share(setting: str, who: str) -> tuple[float, tuple[float, float], str]:
+        mean, low, high = share_interval(table[setting][f"{who}_share_per_seed"])
+        return mean, (low, high), f"{who} share"
+
     out = [(*welch_diff(cap[c], cap["noncom"]), "captures / 100k") for c in ("case1", "case2", "case3")]
-    out.append((*mean_ci(table["case1"]["leader_share_per_seed"]), "leader share"))
-    out.append((*mean_ci(table["case2"]["follower_share_per_seed"]), "follower share"))
+    out += [share("case1", "leader"), share("case2", "follower")]
     out += [(*welch_diff(cap["case3"], cap[o]), "captures / 100k") for o in ("case1", "case2")]
     return out
 
@@ -80,18 +101,38 @@ def matrix(columns: dict[str, list[Run]]) -> dict[str, dict]:
         tested = claims(table)
         for c, (value, ci, unit) in zip(tested, effects(table), strict=True):
             c["effect"], c["effect_ci"], c["unit"] = value, ci, unit
-        out[col] = {"table": table, "claims": tested, "borrowed": borrowed}
+            c["repeat"] = set(c["settings"]) <= set(borrowed)  # only borrowed runs: the paper column's test again
+        holm_over(tested, [not c["repeat"] for c in tested])  # each column its own family of its own tests
+        out[col] = {"table": table, "claims": tested, "borrowed": borrowed, "footing": footings(good)}
     return out
+
+
+def footings(runs: list[Run]) -> dict[str, list[str]]:
+    """What trained a column's runs: footing -> the runs' names (`unrecorded` where a summary has none)."""
+    found: dict[str, list[str]] = {}
+    for r in runs:
+        label = (r.provenance or {}).get("footing", "unrecorded")
+        found.setdefault(label, []).append(r.dir.name)
+    return dict(sorted(found.items()))
+
+
+def own_tests(col: dict) -> tuple[int, int]:
+    """(claims that hold after Holm, claims tested) among a column's own tests: repeats are not counted."""
+    own = [c for c in col["claims"] if not c["repeat"] and not math.isnan(c["p"])]
+    return sum(c["holds_holm"] for c in own), len(own)
 
 
 def _cell(c: dict) -> str:
     if math.isnan(c["p"]):
         return "n/a"
+    if c["repeat"]:
+        return "repeat (the paper column's)"
     verdict = "**yes**" if c["holds_holm"] else "no"
     if c["unit"] == "captures / 100k":
         effect = f"{c['effect']:+,.0f}" + ("" if math.isnan(c["effect_ci"]) else f" ± {c['effect_ci']:,.0f}")
     else:
-        effect = f"{c['effect']:.3f}" + ("" if math.isnan(c["effect_ci"]) else f" ± {c['effect_ci']:.3f}")
+        low, high = c["effect_ci"]
+        effect = f"{c['effect']:.3f}" + ("" if math.isnan(low) else f" [{low:.3f}, {high:.3f}]")
     return f"{verdict} (p {c['p_holm']:.2g}; {effect})"
 
 
@@ -114,18 +155,22 @@ def _row(column: str) -> str:
     return f"{column} (events)" if column in COUNTED_AS_EVENTS else column
 
 
-def results_md(
-    sweep: Path, columns: dict[str, list[Run]], tested: dict[str, dict], vs_base: dict[str, dict]
-) -> str:
+def results_md(sweep: Path, columns: dict[str, list[Run]], tested: dict[str, dict], vs_base: dict[str, dict]) -> str:
     cols = list(tested)
     lines = [
         f"# Which readings reproduce the paper: `{sweep}`",
         "",
         "Each column is one reading of what the paper leaves open (SPEC §8), MADDPG, the full protocol "
         "(45,000 episodes, 100,000 greedy steps); `iddpg` is the paper reading with decentralised critics. "
-        "A cell: the verdict after Holm's correction over the claims the column can test (a claim whose "
-        "settings have no runs is n/a and not counted: the family size is in the last row), the Holm-adjusted "
-        "one-sided p, and the effect with its 95% CI (difference in captures per 100k steps, or the share).",
+        "A cell: the verdict after Holm's correction, the Holm-adjusted one-sided p, and the effect with its "
+        "95% interval: a difference in captures per 100k steps (Welch), or the mean of the seeds' shares "
+        "(bootstrap over seeds). Capture claims are tested with Welch's t, one-sided (a rank test beside it "
+        "below); share claims with an exact sign test over seeds (is the share above one half in most seeds?), "
+        "since a seed's share is bounded and across seeds often bimodal.",
+        "",
+        "Each column is its own Holm family of its own tests. A claim whose settings have no runs is n/a; a "
+        "claim that reads only settings a column borrows from the paper column is the paper column's test "
+        "again: marked a repeat, outside the family and not counted as a reproduction.",
         "",
         "Under `respawn` and `respawn_narrow` a capture moves the prey to a random point, so captures are "
         "**events**; elsewhere they are touching steps (MPE counting). Compare verdicts across that line, "
@@ -138,15 +183,55 @@ def results_md(
     ]
     for i, claim in enumerate(tested[cols[0]]["claims"]):
         lines.append(f"| {claim['claim']} | " + " | ".join(_cell(tested[c]["claims"][i]) for c in cols) + " |")
-    family = (sum(not math.isnan(x["p"]) for x in tested[c]["claims"]) for c in cols)
-    lines.append("| claims tested (Holm family) | " + " | ".join(str(n) for n in family) + " |")
+    counts = (own_tests(tested[c]) for c in cols)
+    lines.append(
+        "| own claims that hold / own tests (Holm family) | " + " | ".join(f"{h} / {n}" for h, n in counts) + " |"
+    )
     lines += ["", "Seeds per setting (case1 / case2 / case3 / non-COM):", ""]
     for c in cols:
         seeds = " / ".join(str(len(tested[c]["table"][s]["seeds"])) for s in SETTINGS)
         borrowed = tested[c]["borrowed"]
         note = f" ({', '.join(borrowed)} from the paper column: this reading does not change them)" if borrowed else ""
         lines.append(f"- {c}: {seeds}{note}")
-    lines += ["", "## Captures per setting (mean ± 95% CI over seeds, per 100k steps; leader share)", ""]
+    lines += [
+        "",
+        "Topped up from 5 to 10 seeds because a p fell between 0.01 and 0.2 (optional stopping, so their p "
+        "values are optimistic): " + ", ".join(TOPPED_UP_BY_P) + ". Every other cell's n was fixed before it ran.",
+    ]
+    lines += ["", "## The capture claims by rank (robustness)", ""]
+    lines += [
+        "One-sided Mann-Whitney U p over seeds (exact), raw, with Welch's raw p in brackets: a verdict that "
+        "rests on one far seed shows here as a rank p well above Welch's.",
+        "",
+        "| claim | " + " | ".join(cols) + " |",
+        "| --- |" + " --- |" * len(cols),
+    ]
+    for i, claim in enumerate(tested[cols[0]]["claims"]):
+        if claim["unit"] != "captures / 100k":
+            continue
+        cells = []
+        for c in cols:
+            x = tested[c]["claims"][i]
+            cells.append("n/a" if math.isnan(x["p"]) else f"{x['p_rank']:.2g} ({x['p']:.2g})")
+        lines.append(f"| {claim['claim']} | " + " | ".join(cells) + " |")
+    lines += ["", "## What trained each column (footing)", ""]
+    lines += [
+        "A footing is the training code's numerics version, the precision and the machine's matmul kind "
+        "(`summary.json` -> `provenance`; `lf_torchrl/provenance.py`): runs on one footing differ only by "
+        "their config. A column whose runs stand on more than one is named **mixed**.",
+        "",
+        "| column | footing: runs |",
+        "| --- | --- |",
+    ]
+    for c in cols:
+        found = tested[c]["footing"]
+        cell = "; ".join(f"{label}: {len(names)}" for label, names in found.items())
+        lines.append(f"| {c} | {'**mixed**: ' if len(found) > 1 else ''}{cell} |")
+    lines += [
+        "",
+        "## Captures per setting (mean ± 95% CI over seeds, per 100k steps; leader share: the mean of the seeds')",
+        "",
+    ]
     lines += ["| reading | " + " | ".join(SETTINGS) + " |", "| --- |" + " --- |" * len(SETTINGS)]
     for c in cols:
         cells = []
@@ -156,7 +241,7 @@ def results_md(
                 cells.append("-")
                 continue
             mean, ci = mean_ci(row["captures_per_100k"])
-            cells.append(f"{mean:,.0f} ± {ci:,.0f} ({row['leader_share']:.3f})")
+            cells.append(f"{mean:,.0f} ± {ci:,.0f} ({row['leader_share']:.3f})")  # the mean of the seeds' shares
         lines.append(f"| {_row(c)} | " + " | ".join(cells) + " |")
     if vs_base:
         lines += ["", "## Each column against its base column, per setting", ""]
@@ -247,10 +332,12 @@ def sensitivity_report(sweep: Path, paper: Path | None = None) -> dict[str, dict
     tested = matrix(columns)
     fig_readings(tested, sweep / "fig_readings.png")
     vs_base = against_base(tested)
-    (sweep / "results.md").write_text(results_md(sweep, columns, tested, vs_base))
+    vs_grid = grid_against_itself(columns, paper)
+    (sweep / "results.md").write_text(results_md(sweep, columns, tested, vs_base) + grid_md(vs_grid, paper))
     return {
         "matrix": tested,
         "against_base": vs_base,
+        "grid_against_itself": vs_grid,
         "problems": {str(r.dir): r.problem for rs in columns.values() for r in rs if r.problem},
     }
 
@@ -291,6 +378,44 @@ def against_base(tested: dict[str, dict]) -> dict[str, dict]:
         settings = tuple(s for s in SETTINGS if s not in t["borrowed"])
         out[c] = {"base": base, "rows": welch_rows(t["table"], tested[base]["table"], settings)}
     return out
+
+
+def grid_against_itself(columns: dict[str, list[Run]], paper: Path | None) -> dict | None:
+    """The same configs trained twice: the sweep's own paper column (the study's footing) against the grid
+    in `paper` (another code version and precision), per setting (`welch_rows`); None unless both exist."""
+    if paper is None:
+        return None
+    own = [r for r in columns.get("paper", []) if r.eval is not None and paper.resolve() not in r.dir.resolve().parents]
+    if not own:
+        return None
+    grid = [r for r in load_runs(paper, "maddpg") if r.reading == "paper" and r.eval is not None]
+    return {
+        "rows": welch_rows(per_setting(own), per_setting(grid)),
+        "footings": (footings(own), footings(grid)),
+    }
+
+
+def grid_md(vs_grid: dict | None, paper: Path | None) -> str:
+    """results.md's section on how well this project's numbers reproduce across code versions and precision."""
+    if vs_grid is None:
+        return ""
+    now, then = ("; ".join(f"{k} ({len(v)} runs)" for k, v in f.items()) for f in vs_grid["footings"])
+    lines = [
+        "## The grid against itself",
+        "",
+        f"The paper column trained now ({now}) against the same configs in `{paper}` ({then}): captures per "
+        "100k, the difference with its 95% Welch interval and the two-sided Welch p. How well this project's "
+        "own numbers reproduce across code versions and precision.",
+        "",
+        "| setting | seeds (now vs grid) | now | grid | difference (95% CI) | p, two-sided |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    lines += [
+        f"| {r['setting']} | {r['n'][0]} vs {r['n'][1]} | {r['means'][0]:,.0f} | {r['means'][1]:,.0f} | "
+        f"{r['diff']:+,.0f} ± {r['ci']:,.0f} | {r['p']:.2g} |"
+        for r in vs_grid["rows"]
+    ]
+    return "\n".join(["", *lines, ""])
 
 
 def compare(sweep: Path, against: Path) -> list[dict]:

@@ -19,6 +19,7 @@ state, metrics, checkpoint and run dir, and gets the numbers it would get traine
 from __future__ import annotations
 
 import json
+import shlex
 import signal
 import statistics
 import sys
@@ -27,6 +28,7 @@ from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 from torchrl.collectors import Collector
 from tqdm import tqdm
@@ -47,6 +49,7 @@ from lf_torchrl.learner import (
     update,
 )
 from lf_torchrl.logs import MetricsCSV, log_eval_videos, torchrl_logger
+from lf_torchrl.provenance import provenance
 
 EVAL_COLUMNS = (
     "captures_per_episode",
@@ -79,10 +82,33 @@ class Preemption:
             signal.signal(signal.SIGTERM, self._previous)
 
 
+def finish_command(run_dir: Path, seeds: int) -> str:
+    """The command that finishes a stopped run: its sweep's own command with resume=auto, `resume=<dir>` for a
+    lone seed, or the run's own overrides with resume=auto in its dir for a population."""
+    if not HydraConfig.initialized():  # run() called from Python
+        return f"run(cfg, {str(run_dir)!r}) with resume=auto"
+    hc = HydraConfig.get()
+    own = ("resume=", "hydra.run.dir=", "hydra.sweep.dir=", "hydra.mode=", "hydra.job.num=", "hydra.job.id=")
+    if hc.mode == RunMode.MULTIRUN:  # the sweep's overrides as given, saved by Hydra's sweeper
+        sweep_dir = Path(hc.sweep.dir)
+        sweep = OmegaConf.load(sweep_dir / "multirun.yaml").hydra.overrides
+        given = [o for o in (*sweep.hydra, *sweep.task) if not o.startswith(own)]
+        return shlex.join(["lf-train", "-m", *given, "resume=auto", f"hydra.sweep.dir={sweep_dir}"])
+    if seeds == 1:
+        return shlex.join(["lf-train", f"resume={run_dir}"])
+    given = [o for o in (*hc.overrides.hydra, *hc.overrides.task) if not o.startswith(own)]
+    return shlex.join(["lf-train", *given, "resume=auto", f"hydra.run.dir={run_dir}"])
+
+
 def train(
-    cfg: DictConfig, run_dirs: list[Path], seeds: list[int], resume_from: list[dict] | None = None
+    cfg: DictConfig,
+    run_dirs: list[Path],
+    seeds: list[int],
+    resume_from: list[dict] | None = None,
+    finish: str = "rerun with resume=auto",
 ) -> list[dict] | None:
-    """Train (or continue) `seeds` together, seed i into `run_dirs[i]`; their summaries, or None if stopped early."""
+    """Train (or continue) `seeds` together, seed i into `run_dirs[i]`; their summaries, or None if stopped early.
+    `finish` is the command that finishes the run, printed when a signal stops it."""
     resolve_defaults(cfg)
     if cfg.algo.precision not in PRECISIONS:
         raise ValueError(f"algo.precision={cfg.algo.precision!r} is not allowed: one of {PRECISIONS}")
@@ -103,6 +129,9 @@ def train(
     for run_dir, seed in zip(run_dirs, seeds, strict=True):  # only once the run is accepted
         (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(seed_config(cfg, seed), resolve=True))
     max_steps = parts.env.cfg.max_steps
+    # Each stretch of training (a process, until a stop) records what trained it; a resumed run keeps them all.
+    here = {**provenance(algo.precision, seeds, cfg.device), "from_episode": progress.frames // max_steps}
+    stretches = [*earlier_stretches(resume_from), here]
     total_frames = exp.episodes * max_steps
     frames_per_batch = exp.num_envs * exp.steps_per_batch
     if total_frames % frames_per_batch:
@@ -218,14 +247,14 @@ def train(
             stopping = exp.stop_after_batches and batches_here >= exp.stop_after_batches and episodes < exp.episodes
             stopping = stopping or (preempted.signal is not None and episodes < exp.episodes)
             if episodes // ckpt_every > before // ckpt_every or episodes >= exp.episodes or stopping:
-                checkpoint.save_checkpoints(ckpt_paths, cfg, parts, progress, [m.rows for m in metrics])
+                checkpoint.save_checkpoints(ckpt_paths, cfg, parts, progress, [m.rows for m in metrics], stretches)
             if stopping:
                 bar.close()
                 collector.shutdown()
                 if preempted.signal is not None:
                     print(
                         f"[lf-train] {signal.Signals(preempted.signal).name}: checkpointed at episode {episodes:,} "
-                        f"({', '.join(str(d) for d in run_dirs)}); rerun with resume=auto to finish",
+                        f"({', '.join(str(d) for d in run_dirs)}); finish it with: {finish}",
                         file=sys.stderr,
                         flush=True,
                     )
@@ -250,10 +279,28 @@ def train(
             "precision": cfg.algo.precision,
             "seed": seed,
             "trained_with_seeds": seeds,  # wall_s is the whole population's
+            "provenance": summary_provenance(stretches),
         }
         (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
         summaries.append(summary)
     return summaries
+
+
+def earlier_stretches(resume_from: list[dict] | None) -> list[dict]:
+    """The provenance of the stretches a resumed run was trained in before (unknown for older checkpoints)."""
+    if resume_from is None:
+        return []
+    return list(resume_from[0].get("provenance") or [{"recorded": "unknown: a checkpoint from before provenance"}])
+
+
+def summary_provenance(stretches: list[dict]) -> dict:
+    """This stretch's provenance, with every stretch listed and the footing called mixed where they differ."""
+    out = dict(stretches[-1])
+    footings = list(dict.fromkeys(s.get("footing", "unknown") for s in stretches))
+    if len(stretches) > 1:
+        out["stretches"] = stretches
+        out["footing"] = footings[0] if len(footings) == 1 else "mixed: " + " + ".join(footings)
+    return out
 
 
 def seed_dirs(run_dir: Path, cfg: DictConfig) -> list[Path]:
@@ -302,9 +349,10 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | list[dict | None] | None:
         saved.resume = None
         saved.experiment.stop_after_batches = cfg.experiment.stop_after_batches
         saved.device = cfg.device  # the process's, not the run's: a CUDA run resumes on the CPU with device=cpu
-        out = train(saved, [run_dir], [saved.seed], resume_from=[payload])
+        out = train(saved, [run_dir], [saved.seed], resume_from=[payload], finish=finish_command(run_dir, 1))
         return None if out is None else out[0]
     seeds, dirs = population(cfg), seed_dirs(run_dir, cfg)
+    finish = finish_command(run_dir, len(seeds))
     results: dict[int, dict | None] = {}
     groups: dict[int, list[tuple[int, Path, dict | None]]] = {}  # seeds at the same progress train together
     for seed, d in zip(seeds, dirs, strict=True):
@@ -325,6 +373,7 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | list[dict | None] | None:
             [d for _, d, _ in members],
             [s for s, _, _ in members],
             resume_from=payloads if payloads[0] is not None else None,
+            finish=finish,
         )
         for i, (seed, _, _) in enumerate(members):
             results[seed] = None if out is None else out[i]

@@ -10,7 +10,7 @@ import yaml
 from PIL import Image
 
 from lf_torchrl.report import main, report
-from lf_torchrl.results import holm, mean_ci
+from lf_torchrl.results import holm, mean_ci, rank, share_interval, sign_test, welch
 
 # captures per 100k steps and the leader's share of them, per (setting, seed)
 SWEEP = {
@@ -84,7 +84,7 @@ def test_every_figure_and_the_table(sweep: Path) -> None:
     assert table["case2"]["seeds"] == [0, 1]  # seed 7 never finished
     assert table["case3"]["seeds"] == [0, 1]  # seed 8 was never evaluated
     assert table["case1"]["leader_share"] == pytest.approx(0.75)
-    assert table["case2"]["leader_share"] == pytest.approx((0.1 * 900 + 0.05 * 950) / (900 + 950))
+    assert table["case2"]["leader_share"] == pytest.approx((0.1 + 0.05) / 2)  # the mean of the seeds' shares
     mean, ci = mean_ci([1000, 1200, 1100])
     assert mean == 1100 and ci == pytest.approx(4.302653 * 100 / 3**0.5, rel=1e-5)
     md = (sweep / "results.md").read_text()
@@ -100,8 +100,10 @@ def test_claims_are_tested_not_asserted(sweep: Path) -> None:
     claims = {c["claim"]: c for c in report(sweep)["claims"]}
     assert claims["case1 captures more than non-COM"]["holds"]
     assert claims["case3 captures more than case2"]["holds"]
-    assert claims["case1: most captures are the leader's"]["holds"]  # shares 0.75 on every seed
-    assert claims["case2: most captures are the followers'"]["holds"]
+    # the sign test over seeds: 3 seeds of 3 above one half is p = 1/8, 2 of 2 is 1/4: too few seeds to hold
+    assert claims["case1: most captures are the leader's"]["p"] == pytest.approx(1 / 8)
+    assert claims["case2: most captures are the followers'"]["p"] == pytest.approx(1 / 4)
+    assert not claims["case1: most captures are the leader's"]["holds"]
     assert 0 < claims["case3 captures more than case1"]["p"] < 0.05
     ps = [c["p"] for c in claims.values()]
     assert [c["p_holm"] for c in claims.values()] == pytest.approx(holm(ps))
@@ -114,6 +116,30 @@ def test_holm_by_hand() -> None:
     adjusted = holm([0.2, math.nan, 0.6])  # NaN is no test: the family is two
     assert adjusted[0] == pytest.approx(0.4) and math.isnan(adjusted[1]) and adjusted[2] == pytest.approx(0.6)
     assert holm([0.9, 0.8]) == pytest.approx([1.0, 1.0])  # 2 x 0.8 capped at 1, and monotone after it
+
+
+def test_the_sign_test_counts_seeds_above_one_half() -> None:
+    assert sign_test([0.6] * 10)[0] == pytest.approx(2**-10) and sign_test([0.6] * 10)[1]
+    assert sign_test([0.6] * 8 + [0.4] * 2)[0] == pytest.approx((45 + 10 + 1) / 1024)  # P(X >= 8), X ~ B(10, 1/2)
+    assert sign_test([0.5, 0.6, 0.7, 0.8])[0] == pytest.approx(1 / 8)  # the tie at one half is dropped
+    # bimodal seeds, mean 0.58: a t-test on the shares would lean towards "most"; 6 of 10 above is no evidence
+    assert sign_test([0.9] * 6 + [0.1] * 4)[0] == pytest.approx((210 + 120 + 45 + 10 + 1) / 1024)
+    assert math.isnan(sign_test([0.9])[0])
+
+
+def test_the_share_interval_is_a_seed_bootstrap_inside_zero_one() -> None:
+    shares = [0.9, 0.85, 0.1, 0.95, 0.05, 0.8]
+    mean, low, high = share_interval(shares)
+    assert mean == pytest.approx(sum(shares) / 6) and 0.0 <= low < mean < high <= 1.0
+    assert share_interval(shares) == (mean, low, high)  # a fixed resampling seed: reproducible reports
+    assert share_interval([0.2, 0.2]) == (0.2, 0.2, 0.2)
+
+
+def test_the_rank_test_beside_welch() -> None:
+    assert rank([3, 4, 5], [0, 1, 2]) == pytest.approx(1 / 20)  # exact: 1 of the C(6, 3) orderings
+    # one far seed drags Welch's mean; the ranks say the other four are all below
+    a, b = [100.0, 1, 2, 3, 4], [5.0, 6, 7, 8, 9]
+    assert welch(a, b)[0] < 0.3 and rank(a, b) > 0.9
 
 
 def test_a_single_seed_gives_no_test(tmp_path: Path) -> None:

@@ -1,13 +1,17 @@
 """lf-report over several readings: the claims matrix from a synthetic sweep with known answers."""
 
+import json
+import math
 from pathlib import Path
 
+import pytest
 import yaml
 from PIL import Image
 from test_report import _run
 
 from lf_torchrl.report import main
-from lf_torchrl.sensitivity import sensitivity_report
+from lf_torchrl.results import holm
+from lf_torchrl.sensitivity import own_tests, sensitivity_report
 
 CASE1_BEATS_NONCOM = 0  # index in report.claims
 CASE1_LEADER_MOSTLY = 3
@@ -50,8 +54,9 @@ def test_claims_matrix_with_known_answers(tmp_path: Path) -> None:
     assert not m["paper"]["claims"][CASE1_BEATS_NONCOM]["holds_holm"]
     assert m["respawn"]["claims"][CASE1_BEATS_NONCOM]["holds_holm"]
     assert m["respawn"]["claims"][CASE1_BEATS_NONCOM]["effect"] == 2700  # 3000 + n vs 300 + n, same noise
-    assert m["respawn"]["claims"][CASE1_LEADER_MOSTLY]["holds_holm"]
-    assert not m["paper"]["claims"][CASE1_LEADER_MOSTLY]["holds_holm"]
+    # 4 seeds of 4 with the leader's share at 0.8: the sign test's smallest p at n = 4 is 1/16, no verdict yet
+    assert m["respawn"]["claims"][CASE1_LEADER_MOSTLY]["p"] == 1 / 16
+    assert m["paper"]["claims"][CASE1_LEADER_MOSTLY]["p"] == 1.0  # 0 of 4 above one half
     # prose_case3 has its own case 3 and borrows the paper's other settings: case 3 beats case 1 there
     assert m["prose_case3"]["borrowed"] == ["case1", "case2", "noncom"]
     assert m["prose_case3"]["claims"][5]["holds_holm"] and m["prose_case3"]["claims"][5]["effect"] == 1000
@@ -76,6 +81,55 @@ def test_claims_matrix_with_known_answers(tmp_path: Path) -> None:
     assert "| respawn_narrow (events) | respawn (events) | +0 ± 50 (p 1) | -300 ± 50 (p " in text
     with Image.open(sweep / "fig_readings.png") as img:  # three panels: respawn's events get their own axis
         assert img.size[0] > 4 * img.size[1]
+
+
+def test_borrowed_tests_are_repeats_outside_the_family_and_not_counted(tmp_path: Path) -> None:
+    """prose_case3 has only its own case 3: the four claims that read case 1, case 2 and non-COM alone are
+    the paper column's tests again; its Holm family is its three case-3 claims."""
+    sweep, paper = _sweeps(tmp_path)
+    out = sensitivity_report(sweep, paper)
+    prose = out["matrix"]["prose_case3"]["claims"]
+    assert [c["repeat"] for c in prose] == [True, True, False, True, True, False, False]
+    assert all(math.isnan(c["p_holm"]) and not c["holds_holm"] for c in prose if c["repeat"])
+    own = [c["p"] for c in prose if not c["repeat"]]
+    assert [c["p_holm"] for c in prose if not c["repeat"]] == pytest.approx(holm(own))  # a family of 3
+    assert own_tests(out["matrix"]["prose_case3"]) == (3, 3)
+    assert not any(c["repeat"] for c in out["matrix"]["paper"]["claims"])
+    text = (sweep / "results.md").read_text()
+    assert "repeat (the paper column's)" in text
+    assert "| own claims that hold / own tests (Holm family) |" in text and "| 3 / 3 |" in text
+
+
+def test_a_column_trained_on_two_footings_is_named_mixed(tmp_path: Path) -> None:
+    sweep, paper = _sweeps(tmp_path)
+    for summary in sweep.glob("*/*/summary.json"):
+        done = json.loads(summary.read_text())
+        other = summary.parent.parent.name == "narrow_view" and "seed0" in summary.parent.name
+        done["provenance"] = {"footing": "n1 bf16 AVX512 (bf16 emulated)" if other else "n1 bf16 AVX512+AMX"}
+        summary.write_text(json.dumps(done))
+    out = sensitivity_report(sweep, paper)
+    assert out["matrix"]["respawn"]["footing"] == {"n1 bf16 AVX512+AMX": [f"{s}_maddpg_seed{n}" for s in
+        ("case1", "case2", "case3", "noncom") for n in range(4)]}  # fmt: skip
+    assert len(out["matrix"]["narrow_view"]["footing"]["n1 bf16 AVX512 (bf16 emulated)"]) == 3
+    text = (sweep / "results.md").read_text()
+    assert "| narrow_view | **mixed**: n1 bf16 AVX512 (bf16 emulated): 3; n1 bf16 AVX512+AMX: 9 |" in text
+    assert "| respawn | n1 bf16 AVX512+AMX: 16 |" in text
+    assert "| paper | unrecorded: 16 |" in text  # runs from before provenance, never backfilled
+
+
+def test_the_grid_against_itself_when_the_sweep_retrains_the_paper_column(tmp_path: Path) -> None:
+    sweep, paper = _sweeps(tmp_path)
+    assert sensitivity_report(sweep, paper)["grid_against_itself"] is None  # the paper column is the grid's
+    for seed, n in enumerate((0, 40, -30, 10)):
+        for setting in ("case1", "case2", "case3", "noncom"):  # retrained: 100 more in case 1, the rest equal
+            _run(sweep / "paper", setting, seed, 1000 + n + (100 if setting == "case1" else 0), 0.05)
+    out = sensitivity_report(sweep, paper)
+    assert all(paper not in r.parents for r in (Path(n) for n in out["problems"]))
+    rows = {r["setting"]: r for r in out["grid_against_itself"]["rows"]}
+    assert rows["case1"]["diff"] == 100 and rows["case1"]["n"] == (4, 4) and rows["case2"]["diff"] == 0
+    assert out["matrix"]["paper"]["table"]["case1"]["captures_per_100k"] == [1100, 1140, 1070, 1110]
+    text = (sweep / "results.md").read_text()
+    assert "## The grid against itself" in text and "| case1 | 4 vs 4 | 1,105 | 1,005 | +100 ± " in text
 
 
 def test_lf_report_picks_the_matrix_for_a_sweep_of_readings(tmp_path: Path, capsys) -> None:

@@ -129,6 +129,40 @@ def test_two_job_joblib_multirun_and_its_rerun(tmp_path: Path) -> None:
     assert again.returncode == 0 and again.stderr.count("is finished; skipping") == 2
 
 
+@pytest.mark.parametrize("mode", ["sweep", "population", "lone"])
+def test_a_stopped_run_names_the_command_that_finishes_it(tmp_path: Path, mode: str) -> None:
+    """After a SIGTERM: a sweep's own command with resume=auto; a population's own overrides with resume=auto
+    in its run dir; `resume=<dir>` for a lone seed (tests/test_launchers.py sends the real signal)."""
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+    from omegaconf import OmegaConf
+
+    from lf_torchrl.train import finish_command
+
+    given = ["reward=case1,case2", "seed=range(10)"] if mode == "sweep" else ["reward=case2", "experiment.seeds=3"]
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=[] if mode == "sweep" else given, return_hydra_config=True)
+    cfg.hydra.mode = RunMode.MULTIRUN if mode == "sweep" else RunMode.RUN
+    cfg.hydra.sweep.dir = str(tmp_path)
+    sweep_overrides = {"hydra": ["hydra/launcher=joblib", f"hydra.sweep.dir={tmp_path}"], "task": given}
+    OmegaConf.save({"hydra": {"overrides": sweep_overrides}}, tmp_path / "multirun.yaml")  # as Hydra's sweeper does
+    HydraConfig.instance().set_config(cfg)
+    try:
+        command = finish_command(tmp_path / "case2_maddpg_seed0", 1 if mode == "lone" else 3)
+    finally:
+        HydraConfig.instance().cfg = None
+    assert (
+        command
+        == {
+            "sweep": f"lf-train -m hydra/launcher=joblib reward=case1,case2 'seed=range(10)' resume=auto "
+            f"hydra.sweep.dir={tmp_path}",
+            "population": "lf-train reward=case2 experiment.seeds=3 resume=auto "
+            f"hydra.run.dir={tmp_path}/case2_maddpg_seed0",
+            "lone": f"lf-train resume={tmp_path}/case2_maddpg_seed0",
+        }[mode]
+    )
+
+
 def test_logger_backends(tmp_path: Path, monkeypatch) -> None:
     """csv writes TorchRL's per-metric files; an unknown backend or a missing package is named up front."""
     run(_cfg("logger=csv", "experiment.episodes=8"), tmp_path / "csv")
@@ -164,6 +198,21 @@ def test_tensorboard_logs_each_seeds_evaluation_video(tmp_path: Path) -> None:
         gifs.append(videos[-1].encoded_image_string)
         assert "eval_captures_per_episode" in events.Tags()["scalars"]
     assert gifs[0] != gifs[1]  # each seed's own team
+
+
+def test_wandb_offline_logs_each_evaluation_video(tmp_path: Path, monkeypatch) -> None:
+    """logger=wandb with WANDB_MODE=offline: no account, no network, from the suite's empty home. The run's
+    offline record and one mp4 per in-training evaluation (moviepy) land in the run dir."""
+    import wandb
+
+    monkeypatch.setenv("WANDB_MODE", "offline")
+    run(_cfg("logger=wandb"), tmp_path / "r")
+    wandb.finish()
+    (offline,) = (tmp_path / "r" / "wandb").glob("offline-run-*")
+    assert next(offline.glob("run-*.wandb")).stat().st_size > 0
+    videos = sorted((offline / "files" / "media" / "videos" / "eval").glob("episodes_*.mp4"))
+    assert len(videos) == 2 and all(v.stat().st_size > 1000 for v in videos)  # evaluations at episodes 8 and 16
+    assert len((tmp_path / "r" / "metrics.csv").read_text().splitlines()) == 1 + 8
 
 
 def test_resume_without_buffer_refills_before_updating(tmp_path: Path) -> None:

@@ -1,0 +1,81 @@
+"""The training's footing: a tiny run's digits, recorded per matmul kind, fail a change that moves them
+until it bumps `provenance.NUMERICS` and records them again (`python tests/test_footing.py --record`)."""
+
+import csv
+import hashlib
+import json
+import sys
+import tempfile
+import warnings
+from pathlib import Path
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from test_train import TINY
+
+from lf_torchrl import checkpoint
+from lf_torchrl.config import CONF_DIR
+from lf_torchrl.provenance import NUMERICS, matmul_kind
+from lf_torchrl.train import run
+
+DIGITS = Path(__file__).with_name("footing_digits.json")
+# One seed in fp32 (the grid's footing), and a two-seed bf16 population of respawn x case 3 (the study's).
+CASES = {
+    "fp32": ["reward=case2"],
+    "bf16": ["reading=respawn", "reward=case3", "algo.precision=bf16", "experiment.seeds=2"],
+}
+
+
+def tiny_digits(precision: str, where: Path) -> dict:
+    """Per seed: a digest of the trained weights and the last batch's critic loss, as metrics.csv holds it."""
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=[*TINY, *CASES[precision]])
+    run(cfg, where / "run_seed0")
+    out = {"params_sha256": [], "last_loss_critic": []}
+    for seed_dir in sorted(where.glob("run_seed*")):
+        state = checkpoint.load(seed_dir / checkpoint.CHECKPOINT)["loss"]
+        digest = hashlib.sha256()
+        for key in sorted(state):
+            digest.update(key.encode() + state[key].contiguous().view(torch.uint8).numpy().tobytes())
+        out["params_sha256"].append(digest.hexdigest())
+        with (seed_dir / "metrics.csv").open() as f:
+            out["last_loss_critic"].append(list(csv.DictReader(f))[-1]["loss_critic"])
+    return out
+
+
+@pytest.mark.parametrize("precision", list(CASES))
+def test_the_training_makes_the_digits_recorded_for_its_footing(tmp_path: Path, precision: str) -> None:
+    got = tiny_digits(precision, tmp_path / "a")
+    recorded = json.loads(DIGITS.read_text()).get(matmul_kind(), {}).get(precision)
+    if recorded is None:  # a matmul kind never recorded: the digits are its own; it must at least repeat them
+        assert tiny_digits(precision, tmp_path / "b") == got
+        warnings.warn(
+            f"no {precision} digits recorded for {matmul_kind()!r}: record them with python tests/test_footing.py "
+            "--record on the commit the study's runs use",
+            stacklevel=1,
+        )
+        return
+    assert recorded["numerics"] == NUMERICS, (
+        f"provenance.NUMERICS is {NUMERICS} but the recorded digits are of {recorded['numerics']}: "
+        "record them again (python tests/test_footing.py --record)"
+    )
+    assert got == recorded["digits"], (
+        f"the training's {precision} digits moved ({matmul_kind()}): if that is meant, bump provenance.NUMERICS "
+        "(runs trained before and after are then on different footings) and record them again"
+    )
+
+
+def record() -> None:
+    """Write this machine's digits for every case into footing_digits.json (other kinds' entries kept)."""
+    table = json.loads(DIGITS.read_text()) if DIGITS.is_file() else {}
+    for precision in CASES:
+        with tempfile.TemporaryDirectory() as tmp:
+            digits = tiny_digits(precision, Path(tmp))
+        table.setdefault(matmul_kind(), {})[precision] = {"numerics": NUMERICS, "digits": digits}
+    DIGITS.write_text(json.dumps(table, indent=2, sort_keys=True) + "\n")
+    print(f"recorded {matmul_kind()!r} in {DIGITS}")
+
+
+if __name__ == "__main__" and sys.argv[1:] == ["--record"]:
+    record()

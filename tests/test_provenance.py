@@ -1,0 +1,61 @@
+"""Provenance: what trained a run, written into its summary.json, read back by the report, kept across resumes."""
+
+import json
+import subprocess
+from pathlib import Path
+
+import torch
+from test_train import _cfg
+
+from lf_torchrl import checkpoint
+from lf_torchrl.provenance import NUMERICS, footing, git_state, matmul_kind, native_bf16
+from lf_torchrl.results import load_runs
+from lf_torchrl.train import run
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def test_a_run_records_what_trained_it_and_the_report_reads_it(tmp_path: Path) -> None:
+    run(_cfg("experiment.episodes=8", "experiment.seeds=2", "algo.precision=bf16"), tmp_path / "case1_maddpg_seed0")
+    for seed in (0, 1):
+        done = json.loads((tmp_path / f"case1_maddpg_seed{seed}" / "summary.json").read_text())
+        prov = done["provenance"]
+        assert prov["footing"] == footing("bf16") == f"n{NUMERICS} bf16 {matmul_kind()}"
+        assert prov["precision"] == "bf16" and prov["seeds_trained_together"] == [0, 1]
+        assert prov["torch"] == torch.__version__ and prov["native_bf16"] == native_bf16()
+        assert prov["from_episode"] == 0 and "stretches" not in prov
+        head = subprocess.run(["git", "-C", str(REPO), "rev-parse", "HEAD"], capture_output=True, text=True)
+        assert prov["commit"] == (head.stdout.strip() if head.returncode == 0 else None)
+    (tmp_path / "case1_maddpg_seed0" / "eval.json").write_text(json.dumps({"trained_episodes": 8}))
+    (read,) = [r for r in load_runs(tmp_path) if r.seed == 0]
+    assert read.provenance == json.loads((tmp_path / "case1_maddpg_seed0" / "summary.json").read_text())["provenance"]
+
+
+def test_a_resumed_run_lists_its_stretches_and_a_footing_change_is_called_mixed(tmp_path: Path) -> None:
+    cut = tmp_path / "cut"
+    assert run(_cfg("experiment.stop_after_batches=3"), cut) is None
+    payload = checkpoint.load(cut / checkpoint.CHECKPOINT)
+    assert [s["from_episode"] for s in payload["provenance"]] == [0]
+    payload["provenance"][0]["footing"] = "n1 fp32 AVX2"  # as if its first stretch ran on another machine
+    checkpoint.save(cut / checkpoint.CHECKPOINT, payload)
+    prov = run(_cfg("resume=auto"), cut)["provenance"]
+    assert [s["from_episode"] for s in prov["stretches"]] == [0, 6]  # 3 batches of 2 episodes
+    assert prov["footing"] == f"mixed: n1 fp32 AVX2 + {footing('fp32')}"
+
+
+def test_a_code_change_makes_the_tree_dirty(tmp_path: Path) -> None:
+    """Only the code paths count: a run written under outputs/ leaves the tree clean."""
+    git = ["git", "-C", str(tmp_path), "-c", "user.name=t", "-c", "user.email=t@t"]
+    (tmp_path / "lf_torchrl").mkdir()
+    (tmp_path / "lf_torchrl" / "a.py").write_text("x = 1\n")
+    subprocess.run([*git, "init", "-q"], check=True)
+    subprocess.run([*git, "add", "."], check=True)
+    subprocess.run([*git, "commit", "-qm", "a"], check=True)
+    commit, dirty = git_state(tmp_path)
+    assert len(commit) == 40 and dirty is False
+    (tmp_path / "outputs").mkdir()
+    (tmp_path / "outputs" / "summary.json").write_text("{}")
+    assert git_state(tmp_path) == (commit, False)
+    (tmp_path / "lf_torchrl" / "a.py").write_text("x = 2\n")
+    assert git_state(tmp_path) == (commit, True)
+    assert git_state(tmp_path / "nowhere") == (None, None)
