@@ -316,12 +316,19 @@ def train_benchmark(args: argparse.Namespace) -> dict:
 
 
 def _machine() -> dict:
+    """What the figures were measured on: a speed is only this machine's scale (bf16 above all)."""
+    from lf_torchrl.provenance import cpu_model, matmul_kind, native_bf16
+
     return {
         "cpu_count": os.cpu_count(),
         "torch_threads": torch.get_num_threads(),
         "torch": torch.__version__,
         "python": platform.python_version(),
         "processor": platform.processor() or platform.machine(),
+        "cpu_model": cpu_model(),
+        "native_bf16": native_bf16(),  # AMX or AVX512_BF16; None: bf16 matmuls are emulated here
+        "matmul": matmul_kind(),
+        "cuda": torch.cuda.get_device_name() if torch.cuda.is_available() else None,
     }
 
 

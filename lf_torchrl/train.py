@@ -27,6 +27,7 @@ import time
 from pathlib import Path
 
 import hydra
+import torch
 from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
@@ -49,7 +50,7 @@ from lf_torchrl.learner import (
     update,
 )
 from lf_torchrl.logs import MetricsCSV, log_eval_videos, torchrl_logger
-from lf_torchrl.provenance import provenance
+from lf_torchrl.provenance import cpu_model, native_bf16, provenance
 
 EVAL_COLUMNS = (
     "captures_per_episode",
@@ -120,6 +121,7 @@ def train(
     need = check_memory(pop_cfg)
     if len(seeds) > 1:
         print(f"[lf-train] seeds {seeds} in one process: replay buffers {need / 2**30:.1f} GiB", file=sys.stderr)
+    warn_if_bf16_is_emulated(algo_precision=cfg.algo.precision, device=cfg.device)
     parts = build(cfg, seeds)
     exp, algo, M = cfg.experiment, cfg.algo, len(seeds)
     ckpt_paths = [d / checkpoint.CHECKPOINT for d in run_dirs]
@@ -284,6 +286,17 @@ def train(
         (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
         summaries.append(summary)
     return summaries
+
+
+def warn_if_bf16_is_emulated(algo_precision: str, device: str) -> None:
+    """One line where bf16 was asked for on a CPU that has no native bf16 matmuls: there it is slower."""
+    if algo_precision == "bf16" and torch.device(device).type == "cpu" and native_bf16() is None:
+        print(
+            f"[lf-train] algo.precision=bf16 on a CPU without native bf16 matmuls ({cpu_model()}: no AMX or "
+            "AVX512_BF16): bf16 is emulated here and slower than fp32 (`lf-bench train` measures by how much); "
+            "its digits also differ from a CPU with AMX",
+            file=sys.stderr,
+        )
 
 
 def earlier_stretches(resume_from: list[dict] | None) -> list[dict]:

@@ -59,3 +59,14 @@ def test_a_code_change_makes_the_tree_dirty(tmp_path: Path) -> None:
     (tmp_path / "lf_torchrl" / "a.py").write_text("x = 2\n")
     assert git_state(tmp_path) == (commit, True)
     assert git_state(tmp_path / "nowhere") == (None, None)
+
+
+def test_bf16_on_a_cpu_that_emulates_it_is_said_in_one_line(tmp_path: Path, monkeypatch, capsys) -> None:
+    from lf_torchrl import train
+
+    for native, said in ((None, True), ("AMX", False)):
+        monkeypatch.setattr(train, "native_bf16", lambda native=native: native)
+        run(_cfg("experiment.episodes=4", "algo.precision=bf16"), tmp_path / str(native))
+        lines = [ln for ln in capsys.readouterr().err.splitlines() if "bf16 is emulated here" in ln]
+        assert len(lines) == (1 if said else 0)
+        assert not said or lines[0].startswith("[lf-train] algo.precision=bf16 on a CPU without native bf16")
