@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Issue 22's 65 runs on the study's footing: the paper column retrained as 10-seed bf16 populations, and
+# five 5-seed top-ups to ten seeds a cell fixed in advance. Trained by one commit, from a git worktree of it
+# (development goes on beside it), on a CPU with AMX: every committed study cell was trained on one, and a
+# CPU that emulates bf16 makes other digits, so elsewhere this refuses. Resumable: rerun the same line.
+#   scripts/one_footing_study.sh <commit> [threads]        # threads=1 while tests run on the other core
+set -euo pipefail
+commit=${1:?usage: scripts/one_footing_study.sh <commit> [threads]}
+threads=${2:-2}
+repo=$(git rev-parse --show-toplevel)
+if ! grep -qw amx_bf16 /proc/cpuinfo; then
+  echo "one_footing_study: this CPU has no AMX (lscpu | grep amx_bf16): the study's bf16 footing is AMX's" >&2
+  exit 2
+fi
+wt=${STUDY_WORKTREE:-$repo/../study-$commit}
+[ -d "$wt" ] || git -C "$repo" worktree add --detach "$wt" "$commit"
+out=$repo/outputs/sensitivity
+cells=(  # reading algo reward first-seed seeds
+  "paper maddpg case1 0 10" "paper maddpg case2 0 10" "paper maddpg case3 0 10" "paper maddpg noncom 0 10"
+  "narrow_view maddpg case2 5 5" "narrow_view maddpg noncom 5 5" "prose_case3 maddpg case3 5 5"
+  "paper iddpg case2 5 5" "paper iddpg case3 5 5"
+)
+for cell in "${cells[@]}"; do
+  read -r reading algo reward first n <<<"$cell"
+  # python -m in the worktree: its code and its conf/ train, not the checkout's
+  (cd "$wt" && python -m lf_torchrl.train reading="$reading" algo="$algo" reward="$reward" seed="$first" \
+    experiment.seeds="$n" algo.precision=bf16 threads="$threads" resume=auto \
+    hydra.run.dir="$out/$reading/${reward}_${algo}_seed$first")
+  for s in $(seq "$first" $((first + n - 1))); do
+    d=$out/$reading/${reward}_${algo}_seed$s
+    [ -f "$d/eval.json" ] || (cd "$wt" && python -m lf_torchrl.evaluate run="$d")
+    [ -f "$d/analysis.json" ] || (cd "$wt" && python -m lf_torchrl.analyze run="$d")
+  done
+  echo "one_footing_study: $reading x $reward ($algo) seeds $first-$((first + n - 1)) done: commit its files (no weights)"
+done
+echo "one_footing_study: all cells done; lf-report sweep=outputs/sensitivity paper=outputs/paper"
