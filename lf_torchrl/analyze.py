@@ -219,7 +219,7 @@ def analyze_run(run_dir: Path, games: int = 1000, seed: int = EVAL_SEED, overrid
     result["overrides"] = overrides or {}
 
     env = LeaderFollowerEnv(cfg.env, cfg.reward, 0, num_envs=games, device=cfg.device, seed=seed)
-    base_rollout = rollout(parts.policy, env, seed)
+    base_rollout = rollout(parts.algorithm.policy, env, seed)
     base = captures_per_episode(base_rollout)
     interventions = {}
     for push in ("kept", "removed"):
@@ -228,7 +228,7 @@ def analyze_run(run_dir: Path, games: int = 1000, seed: int = EVAL_SEED, overrid
         env = LeaderFollowerEnv(env_cfg, cfg.reward, 0, num_envs=games, device=cfg.device, seed=seed)
         for mode in INTERVENTIONS:
             gen = torch.Generator(device=env.device).manual_seed(seed)
-            r = rollout(CommandIntervention(parts.policy, mode, gen), env, seed)
+            r = rollout(CommandIntervention(parts.algorithm.policy, mode, gen), env, seed)
             interventions[f"{mode}/push_{push}"] = captures_per_episode(r) - base
     result["captures_per_episode"] = base
     result["intervention_change"] = interventions

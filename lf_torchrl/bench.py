@@ -181,7 +181,7 @@ def _train_case(cfg_overrides: list[str], args: argparse.Namespace) -> dict:
     from torchrl.collectors import Collector
 
     from lf_torchrl.config import CONF_DIR, register_configs, resolve_defaults
-    from lf_torchrl.learner import build, sample_updates, update
+    from lf_torchrl.learner import build, sample_updates
 
     register_configs()
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
@@ -193,7 +193,7 @@ def _train_case(cfg_overrides: list[str], args: argparse.Namespace) -> dict:
     warm = -(-algo.learning_starts // frames_per_batch)  # batches that fill the buffers before updates start
     collector = Collector(
         parts.env,
-        parts.policy,
+        parts.algorithm.policy,
         frames_per_batch=frames_per_batch * M,
         total_frames=(warm + args.batches) * frames_per_batch * M,
         device=cfg.device,
@@ -222,7 +222,7 @@ def _train_case(cfg_overrides: list[str], args: argparse.Namespace) -> dict:
         """Seconds per update round over `args.rounds` rounds."""
         start = time.perf_counter()
         for sample in samples:
-            update(parts, sample, algo.grad_clip, algo.grad_clip_per_tensor)
+            parts.algorithm.update(sample)
         _sync(args.device)
         return (time.perf_counter() - start) / len(samples)
 

@@ -84,47 +84,6 @@ def check_compatible(
             raise CheckpointError(f"{path}: checkpoint is from another {section} ({detail})")
 
 
-# Seeds trained together (`experiment.seeds`) stack every network's weights member-major along dim 0;
-# each seed's checkpoint holds its own slice, exactly as a run of that seed alone writes it.
-
-
-def member(state: dict[str, Any], m: int, members: int) -> dict[str, Any]:
-    """Member `m`'s slice of a stacked state dict (every tensor [members * k, ...])."""
-    out = {}
-    for key, t in state.items():
-        k = t.shape[0] // members
-        out[key] = t[m * k : (m + 1) * k].clone()
-    return out
-
-
-def stack_members(states: list[dict[str, Any]]) -> dict[str, Any]:
-    """The stacked state dict of members' slices, in order: inverse of `member`."""
-    return {key: torch.cat([s[key] for s in states]) for key in states[0]}
-
-
-def member_optimizer(state: dict[str, Any], m: int, members: int) -> dict[str, Any]:
-    """Member `m`'s slice of a stacked optimizer state (Adam moments sliced; step counts are shared)."""
-    return {
-        "state": {
-            i: {k: v if v.dim() == 0 else member({k: v}, m, members)[k] for k, v in s.items()}
-            for i, s in state["state"].items()
-        },
-        "param_groups": state["param_groups"],
-    }
-
-
-def stack_optimizers(states: list[dict[str, Any]]) -> dict[str, Any]:
-    """The stacked optimizer state of members' slices: inverse of `member_optimizer`."""
-    first = states[0]["state"]
-    return {
-        "state": {
-            i: {k: v if v.dim() == 0 else torch.cat([st["state"][i][k] for st in states]) for k, v in s.items()}
-            for i, s in first.items()
-        },
-        "param_groups": states[0]["param_groups"],
-    }
-
-
 # ---------------------------------------------------------------- a run's state
 
 
@@ -153,18 +112,14 @@ def save_checkpoints(
 ) -> None:
     """One checkpoint per seed, each exactly what a run of that seed alone would write; `provenance`: what
     trained each stretch of the run so far (`lf_torchrl.provenance`)."""
-    M = len(parts.seeds)
-    loss, actor_opt, critic_opt = parts.loss.state_dict(), parts.actor_opt.state_dict(), parts.critic_opt.state_dict()
     items = []
     for m, (path, seed) in enumerate(zip(paths, parts.seeds, strict=True)):
         payload = {
             "config": OmegaConf.to_container(seed_config(cfg, seed), resolve=True),
             "progress": vars(progress),
-            "loss": member(loss, m, M),
-            "actor_opt": member_optimizer(actor_opt, m, M),
-            "critic_opt": member_optimizer(critic_opt, m, M),
+            **parts.algorithm.state(m),
             "env": parts.env.game_state(m),
-            "rng": {**rng_state(), "learner": parts.generators[m].get_state()},
+            "rng": {**rng_state(), "learner": parts.algorithm.generators[m].get_state()},
             "metrics": rows[m],
             "provenance": provenance or [],
         }
@@ -184,12 +139,10 @@ def restore(
         if "learner" not in payload["rng"]:
             raise CheckpointError(f"{path}: written by an older lf-torchrl (no learner generator); start afresh")
     try:
-        parts.loss.load_state_dict(stack_members([p["loss"] for p in payloads]))
-        parts.actor_opt.load_state_dict(stack_optimizers([p["actor_opt"] for p in payloads]))
-        parts.critic_opt.load_state_dict(stack_optimizers([p["critic_opt"] for p in payloads]))
+        parts.algorithm.load_states(payloads)
     except (RuntimeError, KeyError, ValueError) as err:
         raise CheckpointError(f"{paths[0]}: weights do not fit this run's models ({err})") from None
-    for path, payload, buffer, gen in zip(paths, payloads, parts.buffers, parts.generators, strict=True):
+    for path, payload, buffer, gen in zip(paths, payloads, parts.buffers, parts.algorithm.generators, strict=True):
         if "buffer" in payload:
             # Without its generator state: that is the seed's learner generator, restored by the caller (a
             # CUDA generator's state would not even load on a machine without CUDA).

@@ -39,7 +39,7 @@ def video_run(
     cfg, _, trained = load_trained(run_dir, "lf-evaluate", overrides)
     env = LeaderFollowerEnv(cfg.env, cfg.reward, 0, num_envs=games, device=cfg.device, seed=seed)
     path = output_path(run_dir, "episodes.gif", overrides)
-    write_gif(path, trained.policy, env, seed, f"{cfg.reward.name} seed {cfg.seed}", random)
+    write_gif(path, trained.algorithm.policy, env, seed, f"{cfg.reward.name} seed {cfg.seed}", random)
     return path
 
 
@@ -59,13 +59,13 @@ def evaluate_run(
         "trained_episodes": payload["progress"]["frames"] // env.cfg.max_steps,
         "overrides": overrides or {},  # env.* keys of another game than the one trained in
         "eval_seed": seed,
-        "trained": capture_stats(trained.policy, env, seed, record=record),
+        "trained": capture_stats(trained.algorithm.policy, env, seed, record=record),
     }
     result["eval_wall_s"] = round(time.perf_counter() - start, 3)
     with torch.random.fork_rng(devices=[]):  # random actions from a fixed seed: the same baseline every time
         torch.manual_seed(seed)
         result["random"] = capture_stats(RandomPolicy(env), env, seed)
-    result["untrained"] = capture_stats(untrained.policy, env, seed)
+    result["untrained"] = capture_stats(untrained.algorithm.policy, env, seed)
     result["trained_over_random"] = result["trained"]["captures_per_episode"] / max(
         result["random"]["captures_per_episode"], 1e-9
     )

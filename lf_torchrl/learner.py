@@ -1,5 +1,5 @@
-"""What a run is built from and how it learns: the env, the stacked actors and critics of every seed,
-the MADDPG loss, optimizers, target updater and replay buffers (`build`), and one update (`update`).
+"""What a run is built from: the env, the algorithm (`algo.name`: its stacked networks of every seed, its
+policy, loss and optimizers; `lf_torchrl/algorithms/`) and the replay buffers (`build`).
 
 `experiment.seeds` = S builds seeds seed .. seed + S - 1 together (a population): one env of S blocks
 of games, S replay buffers, every network stacked over the seeds, and one generator per seed for
@@ -17,10 +17,8 @@ import torch
 from omegaconf import DictConfig
 from tensordict import TensorDictBase
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
-from torchrl.objectives import SoftUpdate
 
-from lf_torchrl.agents.maddpg import MADDPGLoss, clip_grad_norm_per_agent
-from lf_torchrl.agents.models import Actors, Critics, JointLayout, Policy
+from lf_torchrl.algorithms import Algorithm, make_algorithm
 from lf_torchrl.config import make_env
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 
@@ -33,15 +31,10 @@ class Parts:
 
     env: LeaderFollowerEnv
     eval_env: LeaderFollowerEnv
-    policy: Policy
-    loss: MADDPGLoss
-    actor_opt: torch.optim.Optimizer
-    critic_opt: torch.optim.Optimizer
-    target_updater: SoftUpdate
+    algorithm: Algorithm  # its networks, policy, loss and optimizers, for every seed stacked
     buffers: list[TensorDictReplayBuffer]
     stored_keys: list
     seeds: list[int] = field(default_factory=lambda: [0])
-    generators: list[torch.Generator] = field(default_factory=list)  # exploration, Gumbel, replay sampling
 
 
 def seed_everything(seed: int) -> None:
@@ -81,36 +74,12 @@ def build(cfg: DictConfig, seeds: list[int] | None = None) -> Parts:
         device=cfg.device,
         seed=[TRAIN_EVAL_SEED] * len(seeds),
     )
-    algo, M = cfg.algo, len(seeds)
-    # Per seed: weights from a CPU generator seeded with it, then a generator on the env's device, seeded
-    # from that one, for everything random in learning: so a seed's numbers do not depend on its peers.
-    init = [torch.Generator().manual_seed(s) for s in seeds]
-    layout = JointLayout.of(env)
-    hidden = tuple(algo.hidden)
-    actors = Actors(layout, hidden, algo.share_follower_params, M, init).to(env.device)
-    critics = Critics(layout, hidden, algo.centralised, algo.share_follower_params, M, init).to(env.device)
-    gens = [torch.Generator(device=env.device).manual_seed(int(torch.randint(2**62, (), generator=g))) for g in init]
-    policy = Policy(actors, env.commands, algo.noise_std, algo.gumbel_tau, gens)
-    loss = MADDPGLoss(
-        actors,
-        critics,
-        centralised=algo.centralised,
-        gamma=algo.gamma,
-        actor_reg=algo.actor_reg,
-        gumbel_tau=algo.gumbel_tau,
-        precision=algo.precision,
-        generators=gens,
-    )
-    actor_opt = torch.optim.Adam(loss.actor_parameters(), lr=algo.lr_actor, fused=True)
-    critic_opt = torch.optim.Adam(loss.critic_parameters(), lr=algo.lr_critic, fused=True)
+    algorithm = make_algorithm(cfg.algo, env, seeds)
     buffers = [
-        TensorDictReplayBuffer(storage=LazyTensorStorage(algo.buffer_size, device=env.device), generator=g)
-        for g in gens
+        TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.algo.buffer_size, device=env.device), generator=g)
+        for g in algorithm.generators
     ]
-    target_updater = SoftUpdate(loss, tau=algo.tau)
-    return Parts(
-        env, eval_env, policy, loss, actor_opt, critic_opt, target_updater, buffers, stored_keys(env), seeds, gens
-    )
+    return Parts(env, eval_env, algorithm, buffers, stored_keys(env), seeds)
 
 
 def stored_keys(env: LeaderFollowerEnv) -> list:
@@ -145,21 +114,6 @@ def _free_memory(device: torch.device) -> int | None:
         if line.startswith("MemAvailable:"):
             return int(line.split()[1]) * 1024
     return None
-
-
-def update(parts: Parts, sample: TensorDictBase, grad_clip: float, per_tensor: bool = False) -> TensorDictBase:
-    """One MADDPG update of every agent's critic and actor (of every seed), then the soft target update."""
-    losses = parts.loss(sample)
-    parts.actor_opt.zero_grad(set_to_none=True)
-    parts.critic_opt.zero_grad(set_to_none=True)
-    # The actor loss sees detached critic params, so one backward gives each optimizer its own gradients.
-    (losses["loss_critic"] + losses["loss_actor"]).backward()
-    clip_grad_norm_per_agent(parts.loss.critic_parameters(), grad_clip, per_tensor)
-    clip_grad_norm_per_agent(parts.loss.actor_parameters(), grad_clip, per_tensor)
-    parts.critic_opt.step()
-    parts.actor_opt.step()
-    parts.target_updater.step()
-    return losses
 
 
 def sample_updates(buffers: list[TensorDictReplayBuffer], updates: int, batch_size: int) -> TensorDictBase:

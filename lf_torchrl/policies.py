@@ -87,7 +87,7 @@ def load_trained(
     cfg = with_overrides(runnable_here(trained_cfg.copy(), tool), overrides or {})
     cfg.experiment.eval_games = 1  # build() makes a small in-training eval env we do not use
     trained = build(cfg)
-    state = trained.loss.state_dict()
+    state = trained.algorithm.loss.state_dict()
     weights = payload["actor"] if policy else {k: v for k, v in payload["loss"].items() if k.startswith(ACTOR)}
     missing = sorted({k for k in state if k.startswith(ACTOR)} - set(weights))
     if missing:  # a file without some actor would leave it at its random start
@@ -100,7 +100,7 @@ def load_trained(
         ]
         raise CheckpointError(f"{source}: its actors take another game shape ({'; '.join(diff) or 'weights differ'})")
     state.update(weights)
-    trained.loss.load_state_dict(state)
+    trained.algorithm.loss.load_state_dict(state)
     return cfg, payload, trained
 
 

@@ -47,7 +47,6 @@ from lf_torchrl.learner import (
     population,
     sample_updates,
     seed_config,
-    update,
 )
 from lf_torchrl.logs import MetricsCSV, log_eval_videos, torchrl_logger
 from lf_torchrl.provenance import cpu_model, native_bf16, provenance
@@ -143,7 +142,7 @@ def train(
         )
     collector = Collector(
         parts.env,
-        parts.policy,
+        parts.algorithm.policy,
         frames_per_batch=frames_per_batch * M,
         total_frames=(total_frames - progress.frames) * M,
         device=cfg.device,
@@ -154,7 +153,9 @@ def train(
         parts.env.load_game_state([p["env"] for p in resume_from])
         collector._carrier = parts.env.observe()  # TorchRL's collector cannot restore its carrier (the live obs)
         checkpoint.set_rng_state(resume_from[0]["rng"])
-        for gen, payload, d in zip(parts.generators, resume_from, run_dirs, strict=True):  # after the trial call
+        for gen, payload, d in zip(
+            parts.algorithm.generators, resume_from, run_dirs, strict=True
+        ):  # after the trial call
             checkpoint.set_generator_state(gen, payload["rng"]["learner"], f"{d}: learner")
     metrics = [MetricsCSV(d / "metrics.csv", r) for d, r in zip(run_dirs, rows, strict=True)]
 
@@ -187,7 +188,7 @@ def train(
             if due > 0:
                 # Every update due now draws from the same buffers, so one sampling call per seed serves them all.
                 for sample in sample_updates(parts.buffers, due, algo.batch_size).unbind(0):
-                    losses = update(parts, sample, algo.grad_clip, algo.grad_clip_per_tensor)
+                    losses = parts.algorithm.update(sample)
                 progress.updates += due
             timers["update"] += time.perf_counter() - tick
 
@@ -208,20 +209,15 @@ def train(
                 {**common, "train_captures_per_episode": c / (frames_per_batch / max_steps)} for c in captured.tolist()
             ]
             if losses is not None:
-                A = parts.loss.layout.n_agents
-                for key, values in (
-                    ("loss_critic", losses["critic_loss_per_agent"].detach().view(M, A).sum(1)),
-                    ("loss_actor", losses["actor_loss_per_agent"].detach().view(M, A).sum(1)),
-                    ("q_mean", losses["q_mean_per_member"]),
-                ):
-                    for row, v in zip(per_seed, values.tolist(), strict=True):
+                for key, values in parts.algorithm.scalars(losses).items():
+                    for row, v in zip(per_seed, values, strict=True):
                         row[key] = v
             if eval_every and (episodes // eval_every > before // eval_every or episodes >= exp.episodes):
                 for row, stats in zip(
-                    per_seed, block_capture_stats(parts.policy, parts.eval_env, TRAIN_EVAL_SEED), strict=True
+                    per_seed, block_capture_stats(parts.algorithm.policy, parts.eval_env, TRAIN_EVAL_SEED), strict=True
                 ):
                     row.update({f"eval_{k}": stats[k] for k in EVAL_COLUMNS})
-                log_eval_videos(cfg, loggers, parts.policy, parts.eval_env, TRAIN_EVAL_SEED, progress.frames)
+                log_eval_videos(cfg, loggers, parts.algorithm.policy, parts.eval_env, TRAIN_EVAL_SEED, progress.frames)
             for m, row in enumerate(per_seed):
                 metrics[m].append(row)
                 if loggers[m] is not None:
@@ -266,7 +262,7 @@ def train(
     bar.close()
     collector.shutdown()
 
-    finals = block_capture_stats(parts.policy, parts.eval_env, TRAIN_EVAL_SEED, episodes=1)
+    finals = block_capture_stats(parts.algorithm.policy, parts.eval_env, TRAIN_EVAL_SEED, episodes=1)
     summaries = []
     for run_dir, seed, final in zip(run_dirs, seeds, finals, strict=True):
         summary = {

@@ -181,23 +181,39 @@ def test_actor_regulariser_by_hand() -> None:
 
 def test_one_update_soft_updates_the_targets() -> None:
     """After an update, target = (1 - tau) * old target + tau * new online parameters (tau 0.01)."""
-    from torchrl.objectives import SoftUpdate
+    from test_train import _cfg
 
-    from lf_torchrl.learner import Parts, update
+    from lf_torchrl.algorithms import make_algorithm
 
-    env, _, loss, td = _setup()
-    opt_a = torch.optim.Adam(loss.actor_parameters(), lr=1e-2)
-    opt_c = torch.optim.Adam(loss.critic_parameters(), lr=1e-2)
-    parts = Parts(env, env, None, loss, opt_a, opt_c, SoftUpdate(loss, tau=0.01), None, [])
+    env, _, _, td = _setup()
+    algorithm = make_algorithm(_cfg("algo.tau=0.01").algo, env, [0])
+    loss = algorithm.loss
     old_target = loss.target_critic_params.clone()
     before = loss.critic_params.clone()
-    update(parts, td, grad_clip=0.5)
+    algorithm.update(td)
     for key, new in loss.critic_params.items(True, True):
         if not new.is_floating_point():
             continue
         assert not torch.equal(new, before[key])  # the critic moved
         expected = 0.99 * old_target[key] + 0.01 * new
         assert torch.allclose(loss.target_critic_params[key], expected, atol=1e-6)
+
+
+def test_algo_name_picks_the_class_and_a_contradicting_flag_is_refused() -> None:
+    from test_train import _cfg
+
+    from lf_torchrl.algorithms import ALGORITHMS, make_algorithm
+
+    env = LeaderFollowerEnv(num_envs=2, seed=0)
+    assert sorted(ALGORITHMS) == ["iddpg", "maddpg"]
+    assert type(make_algorithm(_cfg("algo=iddpg").algo, env, [0])).__name__ == "IDDPG"
+    assert not make_algorithm(_cfg("algo=iddpg").algo, env, [0]).loss.centralised
+    with pytest.raises(ValueError, match=r"algo\.centralised=False contradicts algo\.name=maddpg"):
+        make_algorithm(_cfg("algo.centralised=false").algo, env, [0])
+    bad = _cfg()
+    bad.algo.name = "mappo9"
+    with pytest.raises(ValueError, match=r"algo\.name='mappo9' is not allowed: one of \('maddpg', 'iddpg'\)"):
+        make_algorithm(bad.algo, env, [0])
 
 
 def test_grad_clip_per_tensor() -> None:

@@ -9,6 +9,7 @@ from test_train import _cfg, _rows
 from lf_torchrl import checkpoint
 from lf_torchrl.agents.maddpg import MADDPGLoss
 from lf_torchrl.agents.models import Actors, Critics, JointLayout, Policy
+from lf_torchrl.algorithms import stacking
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 from lf_torchrl.learner import build
 from lf_torchrl.train import run
@@ -56,11 +57,12 @@ def test_one_seeds_loss_never_moves_another_seeds_weights() -> None:
     cfg = _cfg("experiment.seeds=2")
     parts = build(cfg)
     with torch.no_grad():
-        td = parts.env.rollout(3, parts.policy, break_when_any_done=False)  # [2 * 4 games, 3]
+        td = parts.env.rollout(3, parts.algorithm.policy, break_when_any_done=False)  # [2 * 4 games, 3]
     batch = td.select(*parts.stored_keys).reshape(2, -1)  # [seeds, transitions]
-    out = parts.loss(batch)
-    A = parts.loss.layout.n_agents
-    params = parts.loss.critic_parameters() + parts.loss.actor_parameters()
+    loss = parts.algorithm.loss
+    out = loss(batch)
+    A = loss.layout.n_agents
+    params = loss.critic_parameters() + loss.actor_parameters()
     seed0 = out["critic_loss_per_agent"][:A].sum() + out["actor_loss_per_agent"][:A].sum()
     for g in torch.autograd.grad(seed0, params):
         assert g[:A].abs().sum() > 0 and torch.all(g[A:] == 0)
@@ -92,9 +94,9 @@ def test_game_state_of_a_block_restores_a_one_block_env() -> None:
 
 def test_member_slices_round_trip() -> None:
     state = {"w": torch.arange(12.0).view(6, 2), "b": torch.arange(6.0).view(6, 1, 1)}
-    parts = [checkpoint.member(state, m, 3) for m in range(3)]
+    parts = [stacking.member(state, m, 3) for m in range(3)]
     assert parts[1]["w"].tolist() == [[4.0, 5.0], [6.0, 7.0]]
-    back = checkpoint.stack_members(parts)
+    back = stacking.stack_members(parts)
     assert all(torch.equal(back[k], state[k]) for k in state)
 
 

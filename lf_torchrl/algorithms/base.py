@@ -1,0 +1,70 @@
+"""What an algorithm provides to a run, and the registry that `algo.name` picks from.
+
+An algorithm is built for S seeds stacked (a population): every network holds all S seeds' weights, and
+each seed has its own generator for everything random in learning, so seed m gets the numbers it would
+get alone. The run (the env, collector, replay buffers, metrics, evaluation, checkpoints) is the
+experiment's; an algorithm knows nothing of Hydra, files or loggers.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import Any, ClassVar
+
+import torch
+from omegaconf import DictConfig
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+
+from lf_torchrl.env.leader_follower import LeaderFollowerEnv
+
+ALGORITHMS: dict[str, type[Algorithm]] = {}
+
+
+def register(cls: type[Algorithm]) -> type[Algorithm]:
+    """Class decorator: `algo.name=<cls.name>` builds `cls`."""
+    ALGORITHMS[cls.name] = cls
+    return cls
+
+
+class Algorithm(ABC):
+    """A learning algorithm for S seeds stacked.
+
+    Provides: `policy`, the exploring policy the collector runs (greedy under TorchRL's DETERMINISTIC
+    exploration type); `generators`, one per seed; for an off-policy algorithm (`off_policy`), what a
+    transition keeps (`stored_keys`), its buffer's size and the batches an update draws; `update`, one
+    update of every seed from a batch [S, batch]; `scalars`, the per-seed numbers of an update for the
+    metrics; and each seed's learning state (`state`, `load_states`), as a run of that seed alone holds it.
+    """
+
+    name: ClassVar[str]
+    off_policy: ClassVar[bool]
+
+    def __init__(self, cfg: DictConfig, env: LeaderFollowerEnv, seeds: list[int]) -> None:
+        self.cfg, self.seeds = cfg, seeds
+
+    policy: TensorDictModuleBase
+    generators: list[torch.Generator]
+
+    @abstractmethod
+    def update(self, batch: TensorDictBase) -> TensorDictBase:
+        """One update of every seed from `batch` [S, batch]; the losses."""
+
+    @abstractmethod
+    def scalars(self, losses: TensorDictBase) -> dict[str, list[float]]:
+        """Metric name -> one value per seed, from an update's losses."""
+
+    @abstractmethod
+    def state(self, m: int) -> dict[str, Any]:
+        """Seed m's learning state (weights, optimizer moments), as a run of seed m alone holds it."""
+
+    @abstractmethod
+    def load_states(self, states: list[dict[str, Any]]) -> None:
+        """Load every seed's state (`state`'s output, one per seed, in order)."""
+
+
+def make_algorithm(cfg: DictConfig, env: LeaderFollowerEnv, seeds: list[int]) -> Algorithm:
+    """The algorithm `cfg.name` names, built for `seeds` over `env`; an unknown name is refused naming the key."""
+    if cfg.name not in ALGORITHMS:
+        raise ValueError(f"algo.name={cfg.name!r} is not allowed: one of {tuple(ALGORITHMS)}")
+    return ALGORITHMS[cfg.name](cfg, env, seeds)

@@ -1,0 +1,109 @@
+"""MADDPG (centralised critics) and IDDPG (each critic sees its own agent only) for S seeds stacked.
+
+The networks are `agents.models`' ensembles ([S * agents, ...] weights), the loss `agents.maddpg.MADDPGLoss`,
+one fused Adam per role, TorchRL's `SoftUpdate` for the targets. One update (Lowe et al. 2017, Alg. 1):
+  y = r + gamma * Q'(o', mu'(o'))       critics:  min (Q(o, a) - y)^2
+  actors: max Q(o, mu(o)) (Gumbel straight-through for the command), each agent's gradients clipped
+  targets: theta' <- tau * theta + (1 - tau) * theta'
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import torch
+from omegaconf import DictConfig
+from tensordict import TensorDictBase
+from torchrl.objectives import SoftUpdate
+
+from lf_torchrl.agents.maddpg import MADDPGLoss, clip_grad_norm_per_agent
+from lf_torchrl.agents.models import Actors, Critics, JointLayout, Policy
+from lf_torchrl.algorithms.base import Algorithm, register
+from lf_torchrl.algorithms.stacking import member, member_optimizer, stack_members, stack_optimizers
+from lf_torchrl.env.leader_follower import LeaderFollowerEnv
+
+
+@register
+class MADDPG(Algorithm):
+    """Off-policy: transitions go to one replay buffer a seed, and an update runs every
+    `algo.frames_per_update` collected frames once `algo.learning_starts` are in."""
+
+    name: ClassVar[str] = "maddpg"
+    off_policy: ClassVar[bool] = True
+    centralised: ClassVar[bool] = True  # each critic sees every predator's observation and action
+
+    def __init__(self, cfg: DictConfig, env: LeaderFollowerEnv, seeds: list[int]) -> None:
+        super().__init__(cfg, env, seeds)
+        if cfg.centralised != self.centralised:
+            raise ValueError(
+                f"algo.centralised={cfg.centralised} contradicts algo.name={self.name}: "
+                f"{'algo=maddpg' if cfg.centralised else 'algo=iddpg'} is that algorithm"
+            )
+        M = len(seeds)
+        # Per seed: weights from a CPU generator seeded with it, then a generator on the env's device, seeded
+        # from that one, for everything random in learning: so a seed's numbers do not depend on its peers.
+        init = [torch.Generator().manual_seed(s) for s in seeds]
+        self.layout = JointLayout.of(env)
+        hidden = tuple(cfg.hidden)
+        actors = Actors(self.layout, hidden, cfg.share_follower_params, M, init).to(env.device)
+        critics = Critics(self.layout, hidden, self.centralised, cfg.share_follower_params, M, init).to(env.device)
+        self.generators = [
+            torch.Generator(device=env.device).manual_seed(int(torch.randint(2**62, (), generator=g))) for g in init
+        ]
+        self.policy = Policy(actors, env.commands, cfg.noise_std, cfg.gumbel_tau, self.generators)
+        self.loss = MADDPGLoss(
+            actors,
+            critics,
+            centralised=self.centralised,
+            gamma=cfg.gamma,
+            actor_reg=cfg.actor_reg,
+            gumbel_tau=cfg.gumbel_tau,
+            precision=cfg.precision,
+            generators=self.generators,
+        )
+        self.actor_opt = torch.optim.Adam(self.loss.actor_parameters(), lr=cfg.lr_actor, fused=True)
+        self.critic_opt = torch.optim.Adam(self.loss.critic_parameters(), lr=cfg.lr_critic, fused=True)
+        self.target_updater = SoftUpdate(self.loss, tau=cfg.tau)
+
+    def update(self, batch: TensorDictBase) -> TensorDictBase:
+        """One update of every agent's critic and actor (of every seed), then the soft target update."""
+        losses = self.loss(batch)
+        self.actor_opt.zero_grad(set_to_none=True)
+        self.critic_opt.zero_grad(set_to_none=True)
+        # The actor loss sees detached critic params, so one backward gives each optimizer its own gradients.
+        (losses["loss_critic"] + losses["loss_actor"]).backward()
+        clip_grad_norm_per_agent(self.loss.critic_parameters(), self.cfg.grad_clip, self.cfg.grad_clip_per_tensor)
+        clip_grad_norm_per_agent(self.loss.actor_parameters(), self.cfg.grad_clip, self.cfg.grad_clip_per_tensor)
+        self.critic_opt.step()
+        self.actor_opt.step()
+        self.target_updater.step()
+        return losses
+
+    def scalars(self, losses: TensorDictBase) -> dict[str, list[float]]:
+        M, A = len(self.seeds), self.layout.n_agents
+        return {
+            "loss_critic": losses["critic_loss_per_agent"].detach().view(M, A).sum(1).tolist(),
+            "loss_actor": losses["actor_loss_per_agent"].detach().view(M, A).sum(1).tolist(),
+            "q_mean": losses["q_mean_per_member"].tolist(),
+        }
+
+    def state(self, m: int) -> dict[str, Any]:
+        M = len(self.seeds)
+        return {
+            "loss": member(self.loss.state_dict(), m, M),
+            "actor_opt": member_optimizer(self.actor_opt.state_dict(), m, M),
+            "critic_opt": member_optimizer(self.critic_opt.state_dict(), m, M),
+        }
+
+    def load_states(self, states: list[dict[str, Any]]) -> None:
+        self.loss.load_state_dict(stack_members([s["loss"] for s in states]))
+        self.actor_opt.load_state_dict(stack_optimizers([s["actor_opt"] for s in states]))
+        self.critic_opt.load_state_dict(stack_optimizers([s["critic_opt"] for s in states]))
+
+
+@register
+class IDDPG(MADDPG):
+    """MADDPG with decentralised critics: Q_i sees only agent i's observation and action."""
+
+    name: ClassVar[str] = "iddpg"
+    centralised: ClassVar[bool] = False
