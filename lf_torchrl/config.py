@@ -104,12 +104,12 @@ def register_configs() -> None:
     """Put the schemas in Hydra's ConfigStore; the YAML files in `conf/` extend them."""
     cs = ConfigStore.instance()
     cs.store(name="config_schema", node=Config)
-    cs.store(group="env", name="env_schema", node=EnvConfig)
-    cs.store(group="reward", name="reward_schema", node=RewardConfig)
-    cs.store(group="curriculum", name="curriculum_schema", node=CurriculumConfig)
-    cs.store(group="algo", name="algo_schema", node=AlgoConfig)
-    cs.store(group="experiment", name="experiment_schema", node=ExperimentConfig)
-    cs.store(group="logger", name="logger_schema", node=LoggerConfig)
+    cs.store(group="schema", name="env", node=EnvConfig)
+    cs.store(group="schema", name="reward", node=RewardConfig)
+    cs.store(group="schema", name="curriculum", node=CurriculumConfig)
+    cs.store(group="schema", name="algo", node=AlgoConfig)
+    cs.store(group="schema", name="experiment", node=ExperimentConfig)
+    cs.store(group="schema", name="logger", node=LoggerConfig)
     resolvers = {
         # Run dirs of a reading other than the paper's sit in a folder named for it: <reading>/<run>.
         "reading_dir": lambda name: "" if name == "paper" else f"{name}/",

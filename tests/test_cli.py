@@ -38,6 +38,7 @@ def test_lf_train_user_errors(tmp_path: Path, args: list[str], message: str) -> 
     out = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert out.returncode == 2
     _one_line(out.stderr, "lf-train", message)
+    assert "schema" not in out.stderr  # the typed schemas live apart from the options a user picks from
 
 
 @pytest.mark.parametrize(
@@ -71,3 +72,10 @@ def test_a_refused_job_does_not_end_the_sweep(tmp_path: Path) -> None:
     assert "lf-train: error: job " in out.stderr and "reading=prose_case3 reads reward=case3 only" in out.stderr
     assert (sweep / "prose_case3" / "case3_maddpg_seed0" / "summary.json").is_file()
     assert "1 job(s) refused" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_lf_report_starts_without_torch() -> None:
+    """lf-report reads JSON and draws figures: importing it must not pull in torch (seconds before a typo is told)."""
+    code = "import sys, lf_torchrl.report; assert 'torch' not in sys.modules, 'torch imported'"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-1000:]

@@ -1,6 +1,6 @@
 # SPEC §5: MADDPG, openai/maddpg defaults. Critics see every predator's observation and action.
 defaults:
-  - algo_schema
+  - /schema/algo@_here_
 
 name: maddpg
 centralised: true

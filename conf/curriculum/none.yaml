@@ -1,5 +1,5 @@
 # No curriculum: the prey escapes from the first episode.
 defaults:
-  - curriculum_schema
+  - /schema/curriculum@_here_
 
 episodes: 0

@@ -1,6 +1,6 @@
 # The game of SPEC §1-3 with the project's defaults for what the paper leaves open.
 defaults:
-  - env_schema
+  - /schema/env@_here_
 
 n_followers: 3
 max_steps: 50            # episodes end by truncation only

@@ -1,6 +1,6 @@
 # Paper V-A: 45,000 episodes of 50 steps (2.25 M env steps) per run.
 defaults:
-  - experiment_schema
+  - /schema/experiment@_here_
 
 name: paper
 episodes: 45000

@@ -1,6 +1,6 @@
 # TorchRL's tensorboard logger beside the run's metrics.csv.
 defaults:
-  - logger_schema
+  - /schema/logger@_here_
 
 backend: tensorboard
 project: lf-torchrl

@@ -1,6 +1,6 @@
 # TorchRL's wandb logger beside the run's metrics.csv.
 defaults:
-  - logger_schema
+  - /schema/logger@_here_
 
 backend: wandb
 project: lf-torchrl

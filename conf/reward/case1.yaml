@@ -1,6 +1,6 @@
 # Paper Table III, case1.
 defaults:
-  - reward_schema
+  - /schema/reward@_here_
 
 name: case1
 leader_self: 5       # leader, when it captures

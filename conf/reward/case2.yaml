@@ -1,6 +1,6 @@
 # Paper Table III, case2.
 defaults:
-  - reward_schema
+  - /schema/reward@_here_
 
 name: case2
 leader_self: 3       # leader, when it captures

@@ -1,6 +1,6 @@
 # Paper Table III, case3. follower_other is 4 as the table prints; the prose reads 2 (reward.follower_other=2).
 defaults:
-  - reward_schema
+  - /schema/reward@_here_
 
 name: case3
 leader_self: 6       # leader, when it captures

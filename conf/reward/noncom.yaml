@@ -1,6 +1,6 @@
 # Paper Table III, noncom: the leader sends no commands.
 defaults:
-  - reward_schema
+  - /schema/reward@_here_
 
 name: noncom
 leader_self: 5       # leader, when it captures
