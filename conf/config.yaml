@@ -16,7 +16,7 @@ defaults:
 seed: 0
 device: cpu         # cpu | cuda | cuda:N
 compile_env: false  # torch.compile the env's step kernel (1.5-2.5x faster env; seconds to compile)
-threads: 0          # torch intra-op threads; 0 = torch's default. Use 1 per job when jobs share the cores
+threads: 0          # torch intra-op threads; 0 = the cores other processes leave free (re-read each batch)
 resume: null        # a run dir to continue, or auto (skip finished runs, resume interrupted ones)
 
 hydra:

@@ -96,7 +96,7 @@ class Config:
     seed: int = 0
     device: str = "cpu"  # any torch device: "cpu", "cuda", "cuda:1"
     compile_env: bool = False  # torch.compile the env's step kernel
-    threads: int = 0  # torch intra-op threads (0: torch's default); 1 when jobs share the cores
+    threads: int = 0  # torch intra-op threads; 0: the cores other processes leave free, re-read each batch
     resume: str | None = None  # a run dir to continue, or "auto": skip finished runs, resume interrupted ones
 
 

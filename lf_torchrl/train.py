@@ -39,6 +39,7 @@ from lf_torchrl.agents.maddpg import PRECISIONS
 from lf_torchrl.captures import block_capture_stats
 from lf_torchrl.cli import exit_2_if_a_job_failed, require_device, user_errors
 from lf_torchrl.config import CONF_DIR, register_configs, resolve_defaults, saved_config
+from lf_torchrl.cores import FreeCores
 from lf_torchrl.learner import (
     TRAIN_EVAL_SEED,
     Progress,
@@ -121,6 +122,10 @@ def train(
     if len(seeds) > 1:
         print(f"[lf-train] seeds {seeds} in one process: replay buffers {need / 2**30:.1f} GiB", file=sys.stderr)
     warn_if_bf16_is_emulated(algo_precision=cfg.algo.precision, device=cfg.device)
+    cores = FreeCores() if cfg.threads == 0 else None  # threads: 0 follows the cores others leave free
+    if cores is not None:
+        time.sleep(0.2)  # a first look at what the other processes use
+        torch.set_num_threads(cores.threads())
     parts = build(cfg, seeds)
     exp, algo, M = cfg.experiment, cfg.algo, len(seeds)
     ckpt_paths = [d / checkpoint.CHECKPOINT for d in run_dirs]
@@ -170,6 +175,8 @@ def train(
     with Preemption() as preempted:
         for batches_here, batch in enumerate(collector, start=1):
             timers["collect"] += time.perf_counter() - tick
+            if cores is not None and (n := cores.threads()) != torch.get_num_threads():
+                torch.set_num_threads(n)
             blocks = batch.select(*parts.stored_keys).reshape(M, -1)  # seed m's games are block m
             for buffer, block in zip(parts.buffers, blocks.unbind(0), strict=True):
                 buffer.extend(block)

@@ -257,3 +257,17 @@ def test_resume_auto_never_skips_into_another_configs_run(tmp_path: Path) -> Non
         checkpoint.CheckpointError, match=r"another env \(env\.view_radius: checkpoint 0\.5 vs run 0\.3\)"
     ):
         run(_cfg("resume=auto", "env.view_radius=0.3"), tmp_path / "done")
+
+
+def test_threads_follow_the_cores_other_processes_leave_free() -> None:
+    """threads: 0 (lf_torchrl/cores.py), from /proc readings of (busy, total, own) ticks on 2 cores."""
+    from lf_torchrl.cores import FreeCores
+
+    readings = iter([(0, 0, 0), (200, 200, 200), (400, 400, 300), (500, 600, 400), (560, 800, 420)])
+    cores = FreeCores(cores=2, read=lambda: next(readings))
+    assert cores.threads() == 2  # both cores busy, all of it this run's
+    assert cores.threads() == 1  # half of the busy time another process's: one core taken
+    assert cores.threads() == 2  # the other process is gone
+    assert cores.threads() == 2  # a little background (0.2 of a core) takes no core
+    real = FreeCores()
+    assert 1 <= real.threads() <= real.cores
