@@ -124,7 +124,7 @@ def train(
     warn_if_bf16_is_emulated(algo_precision=cfg.algo.precision, device=cfg.device)
     cores = FreeCores() if cfg.threads == 0 else None  # threads: 0 follows the cores others leave free
     if cores is not None:
-        time.sleep(0.2)  # a first look at what the other processes use
+        time.sleep(0.1)  # a first look at what the other processes use (10 ticks of 10 ms on 2 cores)
         torch.set_num_threads(cores.threads())
     parts = build(cfg, seeds)
     exp, algo, M = cfg.experiment, cfg.algo, len(seeds)
