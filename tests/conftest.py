@@ -5,6 +5,8 @@ import shutil
 import tempfile
 from pathlib import Path
 
+import pytest
+
 # What a developer's environment may hold that a new user's does not: logins, tokens, cluster addresses.
 LEAKY_PREFIXES = ("WANDB_", "RAY_", "SLURM_", "SUBMITIT_")
 
@@ -27,3 +29,15 @@ def pytest_unconfigure(config) -> None:
     home = getattr(config, "_lf_home", None)
     if home is not None:
         shutil.rmtree(home, ignore_errors=True)
+
+
+@pytest.fixture(scope="module")
+def trained_run(request, tmp_path_factory) -> Path:
+    """A finished tiny run (tests/runs.py), one per test module; a module's TRAINED_OVERRIDES train another
+    setting."""
+    from lf_torchrl.train import run
+    from runs import tiny_cfg
+
+    run_dir = tmp_path_factory.mktemp("run")
+    run(tiny_cfg(*getattr(request.module, "TRAINED_OVERRIDES", ())), run_dir)
+    return run_dir

@@ -60,7 +60,7 @@ def test_other_commands_user_errors(main, argv: list[str], tool: str, message: s
 
 def test_a_refused_job_does_not_end_the_sweep(tmp_path: Path) -> None:
     """prose_case3 reads case 3 only: its case1 job is refused in one line, the case3 job still runs."""
-    from test_train import TINY
+    from runs import TINY
 
     sweep = tmp_path / "sweep"
     args = ["-m", *TINY, "experiment.episodes=8", "reading=prose_case3", "reward=case1,case3"]

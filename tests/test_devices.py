@@ -4,12 +4,12 @@ from pathlib import Path
 
 import pytest
 import torch
-from test_train import _cfg
 
 from lf_torchrl import checkpoint
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 from lf_torchrl.evaluate import evaluate_run
 from lf_torchrl.train import run
+from runs import tiny_cfg
 
 DEVICES = ["cpu"] + (["cuda"] if torch.cuda.is_available() else [])
 
@@ -36,9 +36,9 @@ def test_env_on_the_device_equals_the_env_on_the_cpu(device: str) -> None:
 @pytest.mark.parametrize("device", DEVICES)
 def test_a_run_on_the_device_resumes_and_evaluates_on_the_cpu(tmp_path: Path, device: str) -> None:
     cut = tmp_path / "cut"
-    assert run(_cfg(f"device={device}", "experiment.stop_after_batches=4"), cut) is None
+    assert run(tiny_cfg(f"device={device}", "experiment.stop_after_batches=4"), cut) is None
     assert checkpoint.load(cut / "checkpoint.pt")["config"]["device"] == device
-    summary = run(_cfg("device=cpu", f"resume={cut}"), tmp_path / "ignored")  # continued on the CPU
+    summary = run(tiny_cfg("device=cpu", f"resume={cut}"), tmp_path / "ignored")  # continued on the CPU
     assert summary["episodes"] == 16
     result = evaluate_run(cut, episodes=20)
     assert result["trained"]["episodes"] == 20 and result["trained_episodes"] == 16

@@ -46,20 +46,6 @@ def test_sight_and_touch_are_counted_apart() -> None:
     assert stats["follower_sees_prey"] == 0.0 and stats["captures_per_episode"] == 200.0
 
 
-@pytest.fixture(scope="module")
-def trained_run(tmp_path_factory) -> Path:
-    from hydra import compose, initialize_config_dir
-    from test_train import TINY
-
-    from lf_torchrl.config import CONF_DIR
-    from lf_torchrl.train import run
-
-    run_dir = tmp_path_factory.mktemp("run")
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        run(compose(config_name="config", overrides=TINY), run_dir)
-    return run_dir
-
-
 def test_lf_evaluate_writes_eval_json_with_baselines(trained_run: Path) -> None:
     main([f"run={trained_run}", "episodes=40"])
     result = json.loads((trained_run / "eval.json").read_text())

@@ -12,12 +12,12 @@ from pathlib import Path
 import pytest
 import torch
 from hydra import compose, initialize_config_dir
-from test_train import TINY
 
 from lf_torchrl import checkpoint
 from lf_torchrl.config import CONF_DIR
 from lf_torchrl.provenance import NUMERICS, matmul_kind
 from lf_torchrl.train import run
+from runs import TINY
 
 DIGITS = Path(__file__).with_name("footing_digits.json")
 # One seed in fp32 (the grid's footing), and a two-seed bf16 population of respawn x case 3 (the study's).

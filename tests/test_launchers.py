@@ -11,10 +11,10 @@ from pathlib import Path
 
 import pytest
 import torch
-from test_train import TINY, _cfg
 
 from lf_torchrl import checkpoint
 from lf_torchrl.train import run
+from runs import TINY, tiny_cfg
 
 LONG = ["experiment.episodes=200"]  # 100 batches: time to be interrupted
 
@@ -51,7 +51,7 @@ def test_the_suite_and_its_subprocesses_run_from_an_empty_home() -> None:
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
 def test_a_preempted_job_rerun_with_resume_auto_ends_as_if_never_stopped(tmp_path: Path, sig: int) -> None:
     straight = tmp_path / "straight"
-    run(_cfg(*LONG, "threads=1"), straight)
+    run(tiny_cfg(*LONG, "threads=1"), straight)
     cut = tmp_path / "cut"
     proc = _start(cut, tmp_path)
     _wait_for(cut / "checkpoint.pt", proc)
@@ -66,7 +66,7 @@ def test_a_preempted_job_rerun_with_resume_auto_ends_as_if_never_stopped(tmp_pat
         assert at == len((cut / "metrics.csv").read_text().splitlines()) - 1  # nothing after it was lost
     else:
         assert proc.returncode == -signal.SIGKILL
-    summary = run(_cfg(*LONG, "threads=1", "resume=auto"), cut)
+    summary = run(tiny_cfg(*LONG, "threads=1", "resume=auto"), cut)
     assert summary["episodes"] == 200
     _same_params(straight, cut)  # experiment.save_buffer=true: the rerun is bit-identical
 

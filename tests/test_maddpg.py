@@ -181,12 +181,11 @@ def test_actor_regulariser_by_hand() -> None:
 
 def test_one_update_soft_updates_the_targets() -> None:
     """After an update, target = (1 - tau) * old target + tau * new online parameters (tau 0.01)."""
-    from test_train import _cfg
-
     from lf_torchrl.algorithms import make_algorithm
+    from runs import tiny_cfg
 
     env, _, _, td = _setup()
-    algorithm = make_algorithm(_cfg("algo.tau=0.01").algo, env, [0])
+    algorithm = make_algorithm(tiny_cfg("algo.tau=0.01").algo, env, [0])
     loss = algorithm.loss
     old_target = loss.target_critic_params.clone()
     before = loss.critic_params.clone()
@@ -200,17 +199,16 @@ def test_one_update_soft_updates_the_targets() -> None:
 
 
 def test_algo_name_picks_the_class_and_a_contradicting_flag_is_refused() -> None:
-    from test_train import _cfg
-
     from lf_torchrl.algorithms import ALGORITHMS, make_algorithm
+    from runs import tiny_cfg
 
     env = LeaderFollowerEnv(num_envs=2, seed=0)
     assert sorted(ALGORITHMS) == ["iddpg", "maddpg"]
-    assert type(make_algorithm(_cfg("algo=iddpg").algo, env, [0])).__name__ == "IDDPG"
-    assert not make_algorithm(_cfg("algo=iddpg").algo, env, [0]).loss.centralised
+    assert type(make_algorithm(tiny_cfg("algo=iddpg").algo, env, [0])).__name__ == "IDDPG"
+    assert not make_algorithm(tiny_cfg("algo=iddpg").algo, env, [0]).loss.centralised
     with pytest.raises(ValueError, match=r"algo\.centralised=False contradicts algo\.name=maddpg"):
-        make_algorithm(_cfg("algo.centralised=false").algo, env, [0])
-    bad = _cfg()
+        make_algorithm(tiny_cfg("algo.centralised=false").algo, env, [0])
+    bad = tiny_cfg()
     bad.algo.name = "mappo9"
     with pytest.raises(ValueError, match=r"algo\.name='mappo9' is not allowed: one of \('maddpg', 'iddpg'\)"):
         make_algorithm(bad.algo, env, [0])

@@ -11,19 +11,7 @@ from lf_torchrl import analyze, evaluate
 from lf_torchrl.checkpoint import CheckpointError
 from lf_torchrl.policies import load_trained, output_path, read
 
-
-@pytest.fixture(scope="module")
-def trained_run(tmp_path_factory) -> Path:
-    from hydra import compose, initialize_config_dir
-    from test_train import TINY
-
-    from lf_torchrl.config import CONF_DIR
-    from lf_torchrl.train import run
-
-    run_dir = tmp_path_factory.mktemp("run")
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        run(compose(config_name="config", overrides=[*TINY, "reward=case2"]), run_dir)
-    return run_dir
+TRAINED_OVERRIDES = ("reward=case2",)  # the conftest trained_run: a case 2 team
 
 
 @pytest.fixture(scope="module")

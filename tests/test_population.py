@@ -4,7 +4,6 @@ from pathlib import Path
 
 import pytest
 import torch
-from test_train import _cfg, _rows
 
 from lf_torchrl import checkpoint
 from lf_torchrl.agents.maddpg import MADDPGLoss
@@ -13,6 +12,7 @@ from lf_torchrl.algorithms import stacking
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 from lf_torchrl.learner import build
 from lf_torchrl.train import run
+from runs import metric_rows, tiny_cfg
 
 # Float reordering only: a seed's matmuls are the same products summed in another blocking inside a
 # larger batched call; after 6 updates with Adam (lr 1e-2) parameters agree to ~1e-6.
@@ -32,14 +32,14 @@ def _close_rows(a: list[dict], b: list[dict]) -> None:
 
 
 def test_seeds_trained_together_equal_seeds_trained_alone(tmp_path: Path) -> None:
-    together = run(_cfg("experiment.seeds=3", "seed=4"), tmp_path / "pop" / "case1_maddpg_seed4")
+    together = run(tiny_cfg("experiment.seeds=3", "seed=4"), tmp_path / "pop" / "case1_maddpg_seed4")
     assert [s["seed"] for s in together] == [4, 5, 6]
     for seed, summary in zip((4, 5, 6), together, strict=True):
-        alone = run(_cfg(f"seed={seed}"), tmp_path / "alone" / f"seed{seed}")
+        alone = run(tiny_cfg(f"seed={seed}"), tmp_path / "alone" / f"seed{seed}")
         pop_dir = tmp_path / "pop" / f"case1_maddpg_seed{seed}"  # siblings named like separate runs
         assert summary["updates"] == alone["updates"] and summary["trained_with_seeds"] == [4, 5, 6]
         assert summary["final_eval"]["captures"] == alone["final_eval"]["captures"]
-        _close_rows(_rows(pop_dir), _rows(tmp_path / "alone" / f"seed{seed}"))
+        _close_rows(metric_rows(pop_dir), metric_rows(tmp_path / "alone" / f"seed{seed}"))
         a = checkpoint.load(pop_dir / "checkpoint.pt")
         b = checkpoint.load(tmp_path / "alone" / f"seed{seed}" / "checkpoint.pt")
         assert a["config"] == b["config"]  # seed s, experiment.seeds 1: exactly a run of seed s alone
@@ -54,7 +54,7 @@ def test_seeds_trained_together_equal_seeds_trained_alone(tmp_path: Path) -> Non
 
 
 def test_one_seeds_loss_never_moves_another_seeds_weights() -> None:
-    cfg = _cfg("experiment.seeds=2")
+    cfg = tiny_cfg("experiment.seeds=2")
     parts = build(cfg)
     with torch.no_grad():
         td = parts.env.rollout(3, parts.algorithm.policy, break_when_any_done=False)  # [2 * 4 games, 3]
@@ -109,30 +109,30 @@ def test_member_slices_round_trip() -> None:
 )
 def test_bad_seeds_or_precision_is_refused_naming_the_key(tmp_path: Path, override: str, message: str) -> None:
     with pytest.raises(ValueError, match=message):
-        run(_cfg(override), tmp_path / "x_seed0")
+        run(tiny_cfg(override), tmp_path / "x_seed0")
     assert not list(tmp_path.rglob("config.yaml"))  # before any work
 
 
 def test_a_population_that_cannot_fit_is_refused_before_any_work(tmp_path: Path) -> None:
     with pytest.raises(MemoryError, match=r"experiment\.seeds=100000: the replay buffers need .* GiB a seed"):
-        run(_cfg("experiment.seeds=100000", "algo.buffer_size=1000000"), tmp_path / "x_seed0")
+        run(tiny_cfg("experiment.seeds=100000", "algo.buffer_size=1000000"), tmp_path / "x_seed0")
     assert not list(tmp_path.rglob("config.yaml"))
 
 
 def test_a_resumed_population_is_bit_identical(tmp_path: Path) -> None:
-    straight = run(_cfg("experiment.seeds=2"), tmp_path / "straight" / "r_seed0")
-    assert run(_cfg("experiment.seeds=2", "experiment.stop_after_batches=3"), tmp_path / "cut" / "r_seed0") == [
+    straight = run(tiny_cfg("experiment.seeds=2"), tmp_path / "straight" / "r_seed0")
+    assert run(tiny_cfg("experiment.seeds=2", "experiment.stop_after_batches=3"), tmp_path / "cut" / "r_seed0") == [
         None,
         None,
     ]
-    resumed = run(_cfg("experiment.seeds=2", "resume=auto"), tmp_path / "cut" / "r_seed0")
+    resumed = run(tiny_cfg("experiment.seeds=2", "resume=auto"), tmp_path / "cut" / "r_seed0")
     assert [s["updates"] for s in resumed] == [s["updates"] for s in straight]
     for seed in (0, 1):
         a = checkpoint.load(tmp_path / "straight" / f"r_seed{seed}" / "checkpoint.pt")["loss"]
         b = checkpoint.load(tmp_path / "cut" / f"r_seed{seed}" / "checkpoint.pt")["loss"]
         assert all(torch.equal(a[k], b[k]) for k in a)
     # A finished seed is skipped, an unfinished one trained: seed 1 alone resumes from its checkpoint.
-    again = run(_cfg("experiment.seeds=2", "resume=auto"), tmp_path / "cut" / "r_seed0")
+    again = run(tiny_cfg("experiment.seeds=2", "resume=auto"), tmp_path / "cut" / "r_seed0")
     assert again == resumed
 
 
@@ -165,7 +165,7 @@ def test_resume_auto_across_readings_in_one_sweep(tmp_path: Path) -> None:
     import subprocess
     import sys
 
-    from test_train import TINY
+    from runs import TINY
 
     sweep = tmp_path / "sweep"
     args = [

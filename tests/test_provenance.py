@@ -5,18 +5,18 @@ import subprocess
 from pathlib import Path
 
 import torch
-from test_train import _cfg
 
 from lf_torchrl import checkpoint
 from lf_torchrl.provenance import NUMERICS, footing, git_state, matmul_kind, native_bf16
 from lf_torchrl.results import load_runs
 from lf_torchrl.train import run
+from runs import tiny_cfg
 
 REPO = Path(__file__).resolve().parent.parent
 
 
 def test_a_run_records_what_trained_it_and_the_report_reads_it(tmp_path: Path) -> None:
-    run(_cfg("experiment.episodes=8", "experiment.seeds=2", "algo.precision=bf16"), tmp_path / "case1_maddpg_seed0")
+    run(tiny_cfg("experiment.episodes=8", "experiment.seeds=2", "algo.precision=bf16"), tmp_path / "case1_maddpg_seed0")
     for seed in (0, 1):
         done = json.loads((tmp_path / f"case1_maddpg_seed{seed}" / "summary.json").read_text())
         prov = done["provenance"]
@@ -33,12 +33,12 @@ def test_a_run_records_what_trained_it_and_the_report_reads_it(tmp_path: Path) -
 
 def test_a_resumed_run_lists_its_stretches_and_a_footing_change_is_called_mixed(tmp_path: Path) -> None:
     cut = tmp_path / "cut"
-    assert run(_cfg("experiment.stop_after_batches=3"), cut) is None
+    assert run(tiny_cfg("experiment.stop_after_batches=3"), cut) is None
     payload = checkpoint.load(cut / checkpoint.CHECKPOINT)
     assert [s["from_episode"] for s in payload["provenance"]] == [0]
     payload["provenance"][0]["footing"] = "n1 fp32 AVX2"  # as if its first stretch ran on another machine
     checkpoint.save(cut / checkpoint.CHECKPOINT, payload)
-    prov = run(_cfg("resume=auto"), cut)["provenance"]
+    prov = run(tiny_cfg("resume=auto"), cut)["provenance"]
     assert [s["from_episode"] for s in prov["stretches"]] == [0, 6]  # 3 batches of 2 episodes
     assert prov["footing"] == f"mixed: n1 fp32 AVX2 + {footing('fp32')}"
 
@@ -66,7 +66,7 @@ def test_bf16_on_a_cpu_that_emulates_it_is_said_in_one_line(tmp_path: Path, monk
 
     for native, said in ((None, True), ("AMX", False)):
         monkeypatch.setattr(train, "native_bf16", lambda native=native: native)
-        run(_cfg("experiment.episodes=4", "algo.precision=bf16"), tmp_path / str(native))
+        run(tiny_cfg("experiment.episodes=4", "algo.precision=bf16"), tmp_path / str(native))
         lines = [ln for ln in capsys.readouterr().err.splitlines() if "bf16 is emulated here" in ln]
         assert len(lines) == (1 if said else 0)
         assert not said or lines[0].startswith("[lf-train] algo.precision=bf16 on a CPU without native bf16")

@@ -1,6 +1,5 @@
 """lf-train end to end through hydra.compose: every setting, resume equivalence, determinism, bad input."""
 
-import csv
 import json
 import subprocess
 import sys
@@ -13,95 +12,72 @@ from hydra import compose, initialize_config_dir
 from lf_torchrl import checkpoint
 from lf_torchrl.config import CONF_DIR
 from lf_torchrl.train import run
-
-# Smaller still than experiment=smoke: 8 batches of 4 games x 25 steps, updates from the third batch.
-TINY = [
-    "experiment=smoke",
-    "experiment.episodes=16",
-    "experiment.num_envs=4",
-    "experiment.eval_every_episodes=8",
-    "experiment.eval_games=4",
-    "experiment.checkpoint_every_episodes=4",
-    "algo.batch_size=32",
-    "algo.learning_starts=200",
-    "algo.hidden=[16,16]",
-    "logger=none",
-]
-
-
-def _cfg(*overrides: str):
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose(config_name="config", overrides=[*TINY, *overrides])
-
-
-def _rows(run_dir: Path) -> list[dict]:
-    with (run_dir / "metrics.csv").open() as f:
-        return [{k: v for k, v in row.items() if k not in ("wall_s", "frames_per_s")} for row in csv.DictReader(f)]
+from runs import TINY, metric_rows, tiny_cfg
 
 
 @pytest.mark.parametrize("reward", ["case1", "case2", "case3", "noncom"])
 @pytest.mark.parametrize("algo", ["maddpg", "iddpg"])
 def test_every_setting_trains_end_to_end(tmp_path: Path, reward: str, algo: str) -> None:
-    summary = run(_cfg(f"reward={reward}", f"algo={algo}"), tmp_path)
+    summary = run(tiny_cfg(f"reward={reward}", f"algo={algo}"), tmp_path)
     assert summary["episodes"] == 16 and summary["frames"] == 800 and summary["updates"] == 6
     for name in ("config.yaml", "metrics.csv", "summary.json", "checkpoint.pt"):
         assert (tmp_path / name).is_file(), name
-    rows = _rows(tmp_path)
+    rows = metric_rows(tmp_path)
     assert len(rows) == 8 and rows[-1]["loss_critic"] != "" and "eval_captures_per_episode" in rows[-1]
     assert "reward" in (tmp_path / "config.yaml").read_text()
 
 
 def test_resume_ends_with_the_same_parameters(tmp_path: Path) -> None:
     straight = tmp_path / "straight"
-    run(_cfg(), straight)
+    run(tiny_cfg(), straight)
     stopped = tmp_path / "stopped"
-    assert run(_cfg("experiment.stop_after_batches=3"), stopped) is None  # "preempted" after batch 3
+    assert run(tiny_cfg("experiment.stop_after_batches=3"), stopped) is None  # "preempted" after batch 3
     assert not (stopped / "summary.json").exists()
     assert checkpoint.load(stopped / "checkpoint.pt")["progress"]["batches"] == 3
-    run(_cfg(f"resume={stopped}"), tmp_path / "ignored")
+    run(tiny_cfg(f"resume={stopped}"), tmp_path / "ignored")
     a = checkpoint.load(straight / "checkpoint.pt")["loss"]
     b = checkpoint.load(stopped / "checkpoint.pt")["loss"]
     assert a.keys() == b.keys()
     for key in a:
         assert torch.equal(a[key], b[key]), key
-    assert _rows(straight) == _rows(stopped)
+    assert metric_rows(straight) == metric_rows(stopped)
 
 
 def test_same_seed_same_metrics_other_seed_other_metrics(tmp_path: Path) -> None:
-    run(_cfg("seed=5"), tmp_path / "a")
-    run(_cfg("seed=5"), tmp_path / "b")
-    run(_cfg("seed=6"), tmp_path / "c")
-    assert _rows(tmp_path / "a") == _rows(tmp_path / "b") != _rows(tmp_path / "c")
+    run(tiny_cfg("seed=5"), tmp_path / "a")
+    run(tiny_cfg("seed=5"), tmp_path / "b")
+    run(tiny_cfg("seed=6"), tmp_path / "c")
+    assert metric_rows(tmp_path / "a") == metric_rows(tmp_path / "b") != metric_rows(tmp_path / "c")
 
 
 def test_resume_auto_skips_finished_and_continues_interrupted(tmp_path: Path) -> None:
-    done = run(_cfg(), tmp_path / "done")
-    assert run(_cfg("resume=auto"), tmp_path / "done") == done
-    run(_cfg("experiment.stop_after_batches=2"), tmp_path / "cut")
-    summary = run(_cfg("resume=auto"), tmp_path / "cut")
-    assert summary["episodes"] == 16 and len(_rows(tmp_path / "cut")) == 8
+    done = run(tiny_cfg(), tmp_path / "done")
+    assert run(tiny_cfg("resume=auto"), tmp_path / "done") == done
+    run(tiny_cfg("experiment.stop_after_batches=2"), tmp_path / "cut")
+    summary = run(tiny_cfg("resume=auto"), tmp_path / "cut")
+    assert summary["episodes"] == 16 and len(metric_rows(tmp_path / "cut")) == 8
 
 
 def test_bad_checkpoints_are_refused_naming_the_file(tmp_path: Path) -> None:
     with pytest.raises(checkpoint.CheckpointError, match="no checkpoint there"):
-        run(_cfg(f"resume={tmp_path / 'nowhere'}"), tmp_path)
+        run(tiny_cfg(f"resume={tmp_path / 'nowhere'}"), tmp_path)
     corrupt = tmp_path / "corrupt"
     corrupt.mkdir()
     (corrupt / "checkpoint.pt").write_bytes(b"not a checkpoint")
     with pytest.raises(checkpoint.CheckpointError, match=r"corrupt/checkpoint\.pt: not a readable checkpoint"):
-        run(_cfg(f"resume={corrupt}"), tmp_path)
-    run(_cfg("experiment.stop_after_batches=2"), tmp_path / "cut")
+        run(tiny_cfg(f"resume={corrupt}"), tmp_path)
+    run(tiny_cfg("experiment.stop_after_batches=2"), tmp_path / "cut")
     with pytest.raises(checkpoint.CheckpointError, match=r"another env \(env\.n_followers: checkpoint 3 vs run 2\)"):
-        run(_cfg("resume=auto", "env.n_followers=2"), tmp_path / "cut")
+        run(tiny_cfg("resume=auto", "env.n_followers=2"), tmp_path / "cut")
     with pytest.raises(checkpoint.CheckpointError, match=r"another algo \(algo\.centralised.*algo\.name"):
-        run(_cfg("resume=auto", "algo=iddpg"), tmp_path / "cut")
+        run(tiny_cfg("resume=auto", "algo=iddpg"), tmp_path / "cut")
     with pytest.raises(checkpoint.CheckpointError, match="pass resume=auto"):
-        run(_cfg(), tmp_path / "cut")
+        run(tiny_cfg(), tmp_path / "cut")
 
 
 def test_bad_budget_is_refused_naming_the_keys(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match=r"experiment\.num_envs \* experiment\.steps_per_batch"):
-        run(_cfg("experiment.episodes=3"), tmp_path)
+        run(tiny_cfg("experiment.episodes=3"), tmp_path)
 
 
 def _lf_train(*args: str, cwd: Path) -> subprocess.CompletedProcess:
@@ -165,17 +141,17 @@ def test_a_stopped_run_names_the_command_that_finishes_it(tmp_path: Path, mode: 
 
 def test_logger_backends(tmp_path: Path, monkeypatch) -> None:
     """csv writes TorchRL's per-metric files; an unknown backend or a missing package is named up front."""
-    run(_cfg("logger=csv", "experiment.episodes=8"), tmp_path / "csv")
+    run(tiny_cfg("logger=csv", "experiment.episodes=8"), tmp_path / "csv")
     assert (tmp_path / "csv" / "torchrl_logs" / "scalars" / "train_captures_per_episode.csv").is_file()
     assert not [p for p in (tmp_path / "csv" / "torchrl_logs").rglob("*") if "video" in str(p) and p.is_file()]
     with pytest.raises(ValueError, match=r"logger\.backend='mlflowz' is not allowed"):
-        run(_cfg("logger.backend=mlflowz"), tmp_path / "bad")
+        run(tiny_cfg("logger.backend=mlflowz"), tmp_path / "bad")
     with pytest.raises(ValueError, match=r"logger\.video_games=-1 is not allowed"):
-        run(_cfg("logger=tensorboard", "logger.video_games=-1"), tmp_path / "bad")
+        run(tiny_cfg("logger=tensorboard", "logger.video_games=-1"), tmp_path / "bad")
     assert not (tmp_path / "bad" / "config.yaml").exists()  # refused before any work
     monkeypatch.setitem(sys.modules, "moviepy", None)  # as where the extra is not installed
     with pytest.raises(ImportError, match=r"logger=tensorboard needs its package: pip install -e '\.\[tensorboard\]'"):
-        run(_cfg("logger=tensorboard"), tmp_path / "bad")
+        run(tiny_cfg("logger=tensorboard"), tmp_path / "bad")
 
 
 def test_tensorboard_logs_each_seeds_evaluation_video(tmp_path: Path) -> None:
@@ -186,7 +162,7 @@ def test_tensorboard_logs_each_seeds_evaluation_video(tmp_path: Path) -> None:
     from PIL import Image
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-    run(_cfg("logger=tensorboard", "logger.video_games=2", "experiment.seeds=2"), tmp_path / "r_seed0")
+    run(tiny_cfg("logger=tensorboard", "logger.video_games=2", "experiment.seeds=2"), tmp_path / "r_seed0")
     gifs = []
     for seed in (0, 1):
         events = EventAccumulator(str(tmp_path / f"r_seed{seed}" / "torchrl_logs"), size_guidance={"images": 0})
@@ -206,7 +182,7 @@ def test_wandb_offline_logs_each_evaluation_video(tmp_path: Path, monkeypatch) -
     import wandb
 
     monkeypatch.setenv("WANDB_MODE", "offline")
-    run(_cfg("logger=wandb"), tmp_path / "r")
+    run(tiny_cfg("logger=wandb"), tmp_path / "r")
     wandb.finish()
     (offline,) = (tmp_path / "r" / "wandb").glob("offline-run-*")
     assert next(offline.glob("run-*.wandb")).stat().st_size > 0
@@ -217,9 +193,9 @@ def test_wandb_offline_logs_each_evaluation_video(tmp_path: Path, monkeypatch) -
 
 def test_resume_without_buffer_refills_before_updating(tmp_path: Path) -> None:
     cut = tmp_path / "cut"
-    run(_cfg("experiment.save_buffer=false", "experiment.stop_after_batches=4"), cut)
+    run(tiny_cfg("experiment.save_buffer=false", "experiment.stop_after_batches=4"), cut)
     updates_at_stop = checkpoint.load(cut / "checkpoint.pt")["progress"]["updates"]
-    summary = run(_cfg("experiment.save_buffer=false", "resume=auto"), cut)
+    summary = run(tiny_cfg("experiment.save_buffer=false", "resume=auto"), cut)
     progress = checkpoint.load(cut / "checkpoint.pt")["progress"]
     # The first batch after the resume leaves 100 < 200 transitions in the buffer: its update is skipped,
     # not run on a near-empty buffer; from the second on (200 in) updates resume, one per batch.
@@ -228,35 +204,35 @@ def test_resume_without_buffer_refills_before_updating(tmp_path: Path) -> None:
 
 def test_refused_resume_keeps_the_runs_config_and_checks_the_seed(tmp_path: Path) -> None:
     cut = tmp_path / "cut"
-    run(_cfg("experiment.stop_after_batches=2"), cut)
+    run(tiny_cfg("experiment.stop_after_batches=2"), cut)
     before = (cut / "config.yaml").read_text()
     with pytest.raises(checkpoint.CheckpointError, match=r"another seed \(seed: checkpoint 0 vs run 1\)"):
-        run(_cfg("resume=auto", "seed=1"), cut)
+        run(tiny_cfg("resume=auto", "seed=1"), cut)
     with pytest.raises(checkpoint.CheckpointError, match="another reward"):
-        run(_cfg("resume=auto", "reward=case2"), cut)
+        run(tiny_cfg("resume=auto", "reward=case2"), cut)
     assert (cut / "config.yaml").read_text() == before
 
 
 def test_resume_of_a_finished_run_without_weights_returns_its_summary(tmp_path: Path) -> None:
     done = tmp_path / "done"
-    summary = run(_cfg(), done)
+    summary = run(tiny_cfg(), done)
     (done / "checkpoint.pt").unlink()  # as in the committed results: no weights
-    assert run(_cfg(f"resume={done}"), tmp_path / "other") == summary
+    assert run(tiny_cfg(f"resume={done}"), tmp_path / "other") == summary
 
 
 def test_evaluation_every_few_episodes_even_below_a_batch(tmp_path: Path) -> None:
-    run(_cfg("experiment.eval_every_episodes=3"), tmp_path)  # 2 episodes a batch: evaluate every other batch
-    rows = _rows(tmp_path)
+    run(tiny_cfg("experiment.eval_every_episodes=3"), tmp_path)  # 2 episodes a batch: evaluate every other batch
+    rows = metric_rows(tmp_path)
     evaluated = [int(r["episodes"]) for r in rows if r["eval_captures_per_episode"]]
     assert evaluated == [4, 6, 10, 12, 16]
 
 
 def test_resume_auto_never_skips_into_another_configs_run(tmp_path: Path) -> None:
-    run(_cfg(), tmp_path / "done")
+    run(tiny_cfg(), tmp_path / "done")
     with pytest.raises(
         checkpoint.CheckpointError, match=r"another env \(env\.view_radius: checkpoint 0\.5 vs run 0\.3\)"
     ):
-        run(_cfg("resume=auto", "env.view_radius=0.3"), tmp_path / "done")
+        run(tiny_cfg("resume=auto", "env.view_radius=0.3"), tmp_path / "done")
 
 
 def test_threads_follow_the_cores_other_processes_leave_free() -> None:

@@ -1,0 +1,34 @@
+"""A tiny run for tests: the config overrides, the composed config, and a run's metrics rows."""
+
+import csv
+from pathlib import Path
+
+from hydra import compose, initialize_config_dir
+
+from lf_torchrl.config import CONF_DIR
+
+# Smaller still than experiment=smoke: 8 batches of 4 games x 25 steps, updates from the third batch.
+TINY = [
+    "experiment=smoke",
+    "experiment.episodes=16",
+    "experiment.num_envs=4",
+    "experiment.eval_every_episodes=8",
+    "experiment.eval_games=4",
+    "experiment.checkpoint_every_episodes=4",
+    "algo.batch_size=32",
+    "algo.learning_starts=200",
+    "algo.hidden=[16,16]",
+    "logger=none",
+]
+
+
+def tiny_cfg(*overrides: str):
+    """The real config, composed through Hydra, with TINY's budget and `overrides`."""
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose(config_name="config", overrides=[*TINY, *overrides])
+
+
+def metric_rows(run_dir: Path) -> list[dict]:
+    """metrics.csv's rows without the wall-clock columns (what two equal runs share to the digit)."""
+    with (run_dir / "metrics.csv").open() as f:
+        return [{k: v for k, v in row.items() if k not in ("wall_s", "frames_per_s")} for row in csv.DictReader(f)]
