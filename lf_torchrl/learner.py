@@ -75,6 +75,8 @@ def build(cfg: DictConfig, seeds: list[int] | None = None) -> Parts:
         seed=[TRAIN_EVAL_SEED] * len(seeds),
     )
     algorithm = make_algorithm(cfg.algo, env, seeds)
+    if not algorithm.off_policy:
+        raise NotImplementedError(f"algo.name={cfg.algo.name}: lf-train's loop serves off-policy algorithms only")
     buffers = [
         TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.algo.buffer_size, device=env.device), generator=g)
         for g in algorithm.generators

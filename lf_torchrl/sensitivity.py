@@ -332,7 +332,7 @@ def sensitivity_report(sweep: Path, paper: Path | None = None) -> dict[str, dict
     tested = matrix(columns)
     fig_readings(tested, sweep / "fig_readings.png")
     vs_base = against_base(tested)
-    vs_grid = grid_against_itself(columns, paper)
+    vs_grid = grid_against_itself(tested, columns, paper)
     (sweep / "results.md").write_text(results_md(sweep, columns, tested, vs_base) + grid_md(vs_grid, paper))
     return {
         "matrix": tested,
@@ -380,18 +380,18 @@ def against_base(tested: dict[str, dict]) -> dict[str, dict]:
     return out
 
 
-def grid_against_itself(columns: dict[str, list[Run]], paper: Path | None) -> dict | None:
+def grid_against_itself(tested: dict[str, dict], columns: dict[str, list[Run]], paper: Path | None) -> dict | None:
     """The same configs trained twice: the sweep's own paper column (the study's footing) against the grid
-    in `paper` (another code version and precision), per setting (`welch_rows`); None unless both exist."""
-    if paper is None:
+    in `paper` (another code version and precision), per setting (`welch_rows`); None unless both exist.
+    (`load_columns` takes the paper column from `paper` only when the sweep has none of its own.)"""
+    if paper is None or "paper" not in tested:
         return None
-    own = [r for r in columns.get("paper", []) if r.eval is not None and paper.resolve() not in r.dir.resolve().parents]
-    if not own:
-        return None
+    if any(paper.resolve() in r.dir.resolve().parents for r in columns["paper"]):
+        return None  # the paper column is the grid itself
     grid = [r for r in load_runs(paper, "maddpg") if r.reading == "paper" and r.eval is not None]
     return {
-        "rows": welch_rows(per_setting(own), per_setting(grid)),
-        "footings": (footings(own), footings(grid)),
+        "rows": welch_rows(tested["paper"]["table"], per_setting(grid)),
+        "footings": (tested["paper"]["footing"], footings(grid)),
     }
 
 

@@ -158,9 +158,8 @@ def train(
         parts.env.load_game_state([p["env"] for p in resume_from])
         collector._carrier = parts.env.observe()  # TorchRL's collector cannot restore its carrier (the live obs)
         checkpoint.set_rng_state(resume_from[0]["rng"])
-        for gen, payload, d in zip(
-            parts.algorithm.generators, resume_from, run_dirs, strict=True
-        ):  # after the trial call
+        # after the collector's trial call of the policy, which draws from them
+        for gen, payload, d in zip(parts.algorithm.generators, resume_from, run_dirs, strict=True):
             checkpoint.set_generator_state(gen, payload["rng"]["learner"], f"{d}: learner")
     metrics = [MetricsCSV(d / "metrics.csv", r) for d, r in zip(run_dirs, rows, strict=True)]
 
@@ -312,8 +311,8 @@ def earlier_stretches(resume_from: list[dict] | None) -> list[dict]:
 def summary_provenance(stretches: list[dict]) -> dict:
     """This stretch's provenance, with every stretch listed and the footing called mixed where they differ."""
     out = dict(stretches[-1])
-    footings = list(dict.fromkeys(s.get("footing", "unknown") for s in stretches))
     if len(stretches) > 1:
+        footings = list(dict.fromkeys(s.get("footing", "unknown") for s in stretches))
         out["stretches"] = stretches
         out["footing"] = footings[0] if len(footings) == 1 else "mixed: " + " + ".join(footings)
     return out
