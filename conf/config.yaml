@@ -11,6 +11,7 @@ defaults:
   - experiment: paper
   - logger: csv
   - reading: paper   # SPEC §8: paper | respawn | narrow_view | respawn_narrow | prose_case3 (sets env/reward keys)
+  - optional algo_experiment: ${algo}_${experiment}  # an algorithm's settings for one budget (maddpg_smoke)
   - _self_
 
 seed: 0

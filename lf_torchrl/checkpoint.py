@@ -123,7 +123,7 @@ def save_checkpoints(
             "metrics": rows[m],
             "provenance": provenance or [],
         }
-        if cfg.experiment.save_buffer:
+        if cfg.experiment.save_buffer and parts.buffers:  # off-policy only: on-policy keeps no buffer
             payload["buffer"] = parts.buffers[m].state_dict()
         items.append((path, payload))
     save_all(items)
@@ -142,7 +142,11 @@ def restore(
         parts.algorithm.load_states(payloads)
     except (RuntimeError, KeyError, ValueError) as err:
         raise CheckpointError(f"{paths[0]}: weights do not fit this run's models ({err})") from None
-    for path, payload, buffer, gen in zip(paths, payloads, parts.buffers, parts.algorithm.generators, strict=True):
+    for path, payload, buffer, gen in zip(
+        paths, payloads, parts.buffers or [None] * len(paths), parts.algorithm.generators, strict=True
+    ):
+        if buffer is None:  # on-policy: nothing kept between batches
+            continue
         if "buffer" in payload:
             # Without its generator state: that is the seed's learner generator, restored by the caller (a
             # CUDA generator's state would not even load on a machine without CUDA).

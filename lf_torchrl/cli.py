@@ -21,9 +21,11 @@ def _is_user_error(err: BaseException) -> bool:
     # checkpoint.CheckpointError too, without importing torch into commands that never load one (lf-report),
     # and Hydra's composition errors of a command that composes a config itself (lf-bench train bogus=1)
     ckpt, hydra_errors = sys.modules.get("lf_torchrl.checkpoint"), sys.modules.get("hydra.errors")
+    learning = sys.modules.get("lf_torchrl.algorithms.base")  # a non-finite loss: said in one line, after a checkpoint
     return (
         isinstance(err, USER_ERRORS)
         or (ckpt is not None and isinstance(err, ckpt.CheckpointError))
+        or (learning is not None and isinstance(err, learning.LearningError))
         or (hydra_errors is not None and isinstance(err, hydra_errors.CompactHydraException))
     )
 

@@ -15,34 +15,11 @@ from typing import Any
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
 
+from lf_torchrl.algorithms import ALGORITHMS
 from lf_torchrl.env.config import CurriculumConfig, EnvConfig, RewardConfig
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
-
-
-@dataclass
-class AlgoConfig:
-    """SPEC §5: MADDPG with openai/maddpg's defaults; `algo=iddpg` gives each critic only its own view."""
-
-    name: str = "maddpg"
-    centralised: bool = True  # the critic sees every predator's observation and action
-    hidden: list[int] = field(default_factory=lambda: [64, 64])
-    lr_actor: float = 1e-2
-    lr_critic: float = 1e-2
-    gamma: float = 0.95
-    batch_size: int = 1024
-    tau: float = 0.01  # soft update of target actors and critics
-    buffer_size: int = 1_000_000
-    grad_clip: float = 0.5
-    grad_clip_per_tensor: bool = False  # False: one norm per agent; True: each weight tensor (openai/maddpg)
-    actor_reg: float = 1e-3  # times mean(pre-activation^2)
-    frames_per_update: int = 100  # one update of every agent per this many transitions
-    learning_starts: int | None = None  # transitions before the first update; None: batch_size * 50
-    noise_std: float = 0.1  # Gaussian exploration noise on the tanh force
-    gumbel_tau: float = 1.0  # temperature of the command head's Gumbel-softmax
-    share_follower_params: bool = False
-    precision: str = "fp32"  # fp32 | bf16: autocast of the update's matmuls (weights, Adam, targets, losses stay fp32)
 
 
 @dataclass
@@ -89,7 +66,7 @@ class Config:
     env: EnvConfig = MISSING
     reward: RewardConfig = MISSING
     curriculum: CurriculumConfig = MISSING
-    algo: AlgoConfig = MISSING
+    algo: Any = MISSING  # typed by the algorithm's own schema (`Algorithm.schema`), named in conf/algo/<name>.yaml
     experiment: ExperimentConfig = MISSING
     logger: LoggerConfig = MISSING
     reading: ReadingConfig = field(default_factory=ReadingConfig)
@@ -107,7 +84,8 @@ def register_configs() -> None:
     cs.store(group="schema", name="env", node=EnvConfig)
     cs.store(group="schema", name="reward", node=RewardConfig)
     cs.store(group="schema", name="curriculum", node=CurriculumConfig)
-    cs.store(group="schema", name="algo", node=AlgoConfig)
+    for name, algorithm in ALGORITHMS.items():  # schema/maddpg, schema/mappo, ...: one per algorithm
+        cs.store(group="schema", name=name, node=algorithm.schema)
     cs.store(group="schema", name="experiment", node=ExperimentConfig)
     cs.store(group="schema", name="logger", node=LoggerConfig)
     resolvers = {
@@ -132,14 +110,20 @@ def resolve_defaults(cfg: DictConfig) -> DictConfig:
         raise ValueError(
             f"reading={reading} reads reward={READINGS_FOR_ONE_REWARD[reading]} only; got reward={cfg.reward.name}"
         )
-    if cfg.algo.learning_starts is None:
+    if cfg.algo.get("learning_starts", 0) is None:  # off-policy algorithms
         cfg.algo.learning_starts = 50 * cfg.algo.batch_size
     return cfg
 
 
 def saved_config(config: dict) -> DictConfig:
     """A config stored in a checkpoint, typed by today's schema (keys added since get their defaults)."""
-    return OmegaConf.merge(OmegaConf.structured(Config), config)
+    name = config.get("algo", {}).get("name", "maddpg")
+    if name not in ALGORITHMS:
+        raise ValueError(
+            f"algo.name={name!r} (a stored config) is not an algorithm of this lf-torchrl: {tuple(ALGORITHMS)}"
+        )
+    algo = OmegaConf.structured(ALGORITHMS[name].schema)
+    return OmegaConf.merge(OmegaConf.structured(Config), {"algo": algo}, config)
 
 
 def runnable_here(cfg: DictConfig, tool: str) -> DictConfig:

@@ -32,7 +32,7 @@ class Parts:
     env: LeaderFollowerEnv
     eval_env: LeaderFollowerEnv
     algorithm: Algorithm  # its networks, policy, loss and optimizers, for every seed stacked
-    buffers: list[TensorDictReplayBuffer]
+    buffers: list[TensorDictReplayBuffer]  # one per seed (off-policy); none on-policy
     stored_keys: list
     seeds: list[int] = field(default_factory=lambda: [0])
 
@@ -75,11 +75,9 @@ def build(cfg: DictConfig, seeds: list[int] | None = None) -> Parts:
         seed=[TRAIN_EVAL_SEED] * len(seeds),
     )
     algorithm = make_algorithm(cfg.algo, env, seeds)
-    if not algorithm.off_policy:
-        raise NotImplementedError(f"algo.name={cfg.algo.name}: lf-train's loop serves off-policy algorithms only")
-    buffers = [
+    buffers = [  # an on-policy algorithm learns from the batch just collected: no buffer
         TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.algo.buffer_size, device=env.device), generator=g)
-        for g in algorithm.generators
+        for g in (algorithm.generators if algorithm.off_policy else [])
     ]
     return Parts(env, eval_env, algorithm, buffers, stored_keys(env), seeds)
 
@@ -93,6 +91,8 @@ def stored_keys(env: LeaderFollowerEnv) -> list:
 
 def check_memory(cfg: DictConfig) -> int:
     """Bytes the population's replay buffers will take; refuses, before any work, a population that cannot fit."""
+    if "buffer_size" not in cfg.algo:  # on-policy: no replay buffer
+        return 0
     env = make_env(cfg, num_envs=1)
     one = env.rand_step(env.reset()).select(*stored_keys(env))  # one transition, as the buffer stores it
     per_seed = sum(t.element_size() * t.numel() for t in one.values(True, True)) * cfg.algo.buffer_size

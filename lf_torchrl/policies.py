@@ -24,12 +24,12 @@ import yaml
 from omegaconf import DictConfig, OmegaConf
 
 from lf_torchrl import checkpoint
+from lf_torchrl.algorithms import ALGORITHMS
 from lf_torchrl.checkpoint import CheckpointError
 from lf_torchrl.config import runnable_here, saved_config
 from lf_torchrl.learner import Parts, build
 
 KIND = "lf-torchrl policy"
-ACTOR = "actor_params."  # the loss's state-dict prefix of the actors' weights (targets excluded)
 
 
 def export(run_dir: Path, out: Path) -> Path:
@@ -38,12 +38,13 @@ def export(run_dir: Path, out: Path) -> Path:
     if not summary.is_file():
         raise ValueError(f"{run_dir}: not a finished run (no summary.json); only a finished run is exported")
     payload = checkpoint.load(run_dir / checkpoint.CHECKPOINT)
+    algorithm = ALGORITHMS[saved_config(payload["config"]).algo.name]
     eval_json = run_dir / "eval.json"
     stats = json.loads(eval_json.read_text())["trained"] if eval_json.is_file() else None
     policy = {
         "kind": KIND,
         "config": payload["config"],
-        "actor": {k: v for k, v in payload["loss"].items() if k.startswith(ACTOR)},
+        "actor": algorithm.actor_weights(payload),
         "progress": payload["progress"],
         "summary": json.loads(summary.read_text()),
         "eval": {k: v for k, v in stats.items() if k != "trajectories"} if stats else None,
@@ -87,9 +88,9 @@ def load_trained(
     cfg = with_overrides(runnable_here(trained_cfg.copy(), tool), overrides or {})
     cfg.experiment.eval_games = 1  # build() makes a small in-training eval env we do not use
     trained = build(cfg)
-    state = trained.algorithm.loss.state_dict()
-    weights = payload["actor"] if policy else {k: v for k, v in payload["loss"].items() if k.startswith(ACTOR)}
-    missing = sorted({k for k in state if k.startswith(ACTOR)} - set(weights))
+    state = trained.algorithm.actor_state()
+    weights = payload["actor"] if policy else trained.algorithm.actor_weights(payload)
+    missing = sorted(set(state) - set(weights))
     if missing:  # a file without some actor would leave it at its random start
         raise CheckpointError(f"{source}: no weights for {', '.join(missing)}: not a whole team")
     if any(k not in state or state[k].shape != v.shape for k, v in weights.items()):
@@ -99,8 +100,7 @@ def load_trained(
             if OmegaConf.select(trained_cfg, k) != OmegaConf.select(cfg, k)
         ]
         raise CheckpointError(f"{source}: its actors take another game shape ({'; '.join(diff) or 'weights differ'})")
-    state.update(weights)
-    trained.algorithm.loss.load_state_dict(state)
+    trained.algorithm.load_actor(weights)
     return cfg, payload, trained
 
 

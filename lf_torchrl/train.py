@@ -31,17 +31,20 @@ import torch
 from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
+from tensordict import TensorDictBase
 from torchrl.collectors import Collector
 from tqdm import tqdm
 
 from lf_torchrl import checkpoint
 from lf_torchrl.agents.maddpg import PRECISIONS
+from lf_torchrl.algorithms import LearningError
 from lf_torchrl.captures import block_capture_stats
 from lf_torchrl.cli import exit_2_if_a_job_failed, require_device, user_errors
 from lf_torchrl.config import CONF_DIR, register_configs, resolve_defaults, saved_config
 from lf_torchrl.cores import FreeCores
 from lf_torchrl.learner import (
     TRAIN_EVAL_SEED,
+    Parts,
     Progress,
     build,
     check_memory,
@@ -176,26 +179,18 @@ def train(
             timers["collect"] += time.perf_counter() - tick
             if cores is not None and (n := cores.threads()) != torch.get_num_threads():
                 torch.set_num_threads(n)
-            blocks = batch.select(*parts.stored_keys).reshape(M, -1)  # seed m's games are block m
-            for buffer, block in zip(parts.buffers, blocks.unbind(0), strict=True):
-                buffer.extend(block)
             before = progress.frames // max_steps
             progress.frames += frames_per_batch
             progress.batches += 1
             episodes = progress.frames // max_steps
 
             tick = time.perf_counter()
-            target = max(0, (progress.frames - algo.learning_starts) // algo.frames_per_update)
-            due = target - progress.updates - progress.skipped_updates
-            if due > 0 and len(parts.buffers[0]) < algo.learning_starts:  # resumed without a buffer: refill first
-                progress.skipped_updates += due
-                due = 0
-            losses = None
-            if due > 0:
-                # Every update due now draws from the same buffers, so one sampling call per seed serves them all.
-                for sample in sample_updates(parts.buffers, due, algo.batch_size).unbind(0):
-                    losses = parts.algorithm.update(sample)
-                progress.updates += due
+            try:
+                losses = learn(parts, batch, progress, algo)
+            except LearningError as err:  # the state before the failing step is kept, then the run stops
+                checkpoint.save_checkpoints(ckpt_paths, cfg, parts, progress, [m.rows for m in metrics], stretches)
+                collector.shutdown()
+                raise LearningError(f"{err} (batch {progress.batches}); checkpointed in {run_dirs[0]}") from None
             timers["update"] += time.perf_counter() - tick
 
             captured = batch["next", "leader", "captured"].reshape(M, -1).sum(1) + batch[
@@ -288,6 +283,31 @@ def train(
         (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
         summaries.append(summary)
     return summaries
+
+
+def learn(parts: Parts, batch: TensorDictBase, progress: Progress, algo: DictConfig) -> TensorDictBase | None:
+    """What the algorithm learns from a collected batch: off-policy, the transitions go to each seed's buffer
+    and every update due runs (one per `algo.frames_per_update` frames once `algo.learning_starts` are in);
+    on-policy, the batch itself. The last update's losses, or None when none ran."""
+    if not parts.algorithm.off_policy:
+        progress.updates += 1
+        return parts.algorithm.update(batch)
+    M = len(parts.seeds)
+    blocks = batch.select(*parts.stored_keys).reshape(M, -1)  # seed m's games are block m
+    for buffer, block in zip(parts.buffers, blocks.unbind(0), strict=True):
+        buffer.extend(block)
+    target = max(0, (progress.frames - algo.learning_starts) // algo.frames_per_update)
+    due = target - progress.updates - progress.skipped_updates
+    if due > 0 and len(parts.buffers[0]) < algo.learning_starts:  # resumed without a buffer: refill first
+        progress.skipped_updates += due
+        due = 0
+    losses = None
+    if due > 0:
+        # Every update due now draws from the same buffers, so one sampling call per seed serves them all.
+        for sample in sample_updates(parts.buffers, due, algo.batch_size).unbind(0):
+            losses = parts.algorithm.update(sample)
+        progress.updates += due
+    return losses
 
 
 def warn_if_bf16_is_emulated(algo_precision: str, device: str) -> None:

@@ -8,24 +8,26 @@ from hydra import compose, initialize_config_dir
 from lf_torchrl.config import CONF_DIR
 
 # Smaller still than experiment=smoke: 8 batches of 4 games x 25 steps, updates from the third batch.
-TINY = [
+TINY_BUDGET = [
     "experiment=smoke",
     "experiment.episodes=16",
     "experiment.num_envs=4",
     "experiment.eval_every_episodes=8",
     "experiment.eval_games=4",
     "experiment.checkpoint_every_episodes=4",
-    "algo.batch_size=32",
-    "algo.learning_starts=200",
     "algo.hidden=[16,16]",
     "logger=none",
 ]
+TINY = [*TINY_BUDGET, "algo.batch_size=32", "algo.learning_starts=200"]  # MADDPG (the default algo)
+TINY_PPO = [*TINY_BUDGET, "algo.epochs=2", "algo.minibatches=2"]  # with algo=mappo or algo=ippo
 
 
 def tiny_cfg(*overrides: str):
-    """The real config, composed through Hydra, with TINY's budget and `overrides`."""
+    """The real config, composed through Hydra, with TINY's budget and `overrides` (MADDPG unless `algo=`
+    names an on-policy algorithm, which gets TINY_PPO's)."""
+    on_policy = any(o in ("algo=mappo", "algo=ippo") for o in overrides)
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose(config_name="config", overrides=[*TINY, *overrides])
+        return compose(config_name="config", overrides=[*(TINY_PPO if on_policy else TINY), *overrides])
 
 
 def metric_rows(run_dir: Path) -> list[dict]:

@@ -1,6 +1,6 @@
 # The ablation: independent DDPG, each critic sees only its own observation and action.
 defaults:
-  - /schema/algo@_here_
+  - /schema/iddpg@_here_
 
 name: iddpg
 centralised: false

@@ -1,6 +1,6 @@
 # SPEC §5: MADDPG, openai/maddpg defaults. Critics see every predator's observation and action.
 defaults:
-  - /schema/algo@_here_
+  - /schema/maddpg@_here_
 
 name: maddpg
 centralised: true

@@ -1,6 +1,6 @@
 # @package _global_
-# Seconds, not minutes: the whole pipeline on a tiny budget (tests, a first look). It also shrinks
-# the learner's batch and warm-up so that updates happen at all.
+# Seconds, not minutes: the whole pipeline on a tiny budget (tests, a first look). An algorithm's own
+# smoke settings (MADDPG's smaller batch and warm-up) are in conf/algo_experiment/<algo>_smoke.yaml.
 experiment:
   name: smoke
   episodes: 64
@@ -11,7 +11,3 @@ experiment:
   checkpoint_every_episodes: 32
   save_buffer: true
   stop_after_batches: 0
-algo:
-  batch_size: 64
-  learning_starts: 400
-  buffer_size: 5000  # LazyTensorStorage allocates it whole: keep smoke checkpoints small

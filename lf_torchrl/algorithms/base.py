@@ -21,6 +21,10 @@ from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 ALGORITHMS: dict[str, type[Algorithm]] = {}
 
 
+class LearningError(RuntimeError):
+    """Learning cannot go on (a non-finite loss, a collapsed policy): the run stops after a checkpoint."""
+
+
 def register(cls: type[Algorithm]) -> type[Algorithm]:
     """Class decorator: `algo.name=<cls.name>` builds `cls`."""
     ALGORITHMS[cls.name] = cls
@@ -39,6 +43,7 @@ class Algorithm(ABC):
 
     name: ClassVar[str]
     off_policy: ClassVar[bool]
+    schema: ClassVar[type]  # the dataclass that types `algo.*` (its conf/algo/<name>.yaml extends it)
 
     def __init__(self, cfg: DictConfig, env: LeaderFollowerEnv, seeds: list[int]) -> None:
         self.cfg, self.seeds = cfg, seeds
@@ -47,8 +52,9 @@ class Algorithm(ABC):
     generators: list[torch.Generator]
 
     @abstractmethod
-    def update(self, batch: TensorDictBase) -> TensorDictBase:
-        """One update of every seed from `batch` [S, batch]; the losses."""
+    def update(self, batch: TensorDictBase) -> TensorDictBase | None:
+        """Learn from `batch`; the losses. Off-policy: one update of every seed from a sample [S, batch] of
+        its buffer; on-policy: the whole update from the batch just collected, [S * games, steps]."""
 
     @abstractmethod
     def scalars(self, losses: TensorDictBase) -> dict[str, list[float]]:
@@ -61,6 +67,20 @@ class Algorithm(ABC):
     @abstractmethod
     def load_states(self, states: list[dict[str, Any]]) -> None:
         """Load every seed's state (`state`'s output, one per seed, in order)."""
+
+    # What a policy file holds and evaluation loads: the actors' weights alone.
+    @classmethod
+    @abstractmethod
+    def actor_weights(cls, state: dict[str, Any]) -> dict[str, torch.Tensor]:
+        """The actors' weights within a seed's state (`state(m)`, as a checkpoint holds it)."""
+
+    @abstractmethod
+    def actor_state(self) -> dict[str, torch.Tensor]:
+        """The actors' weights now, keyed as `actor_weights` keys them."""
+
+    @abstractmethod
+    def load_actor(self, weights: dict[str, torch.Tensor]) -> None:
+        """Load `actor_weights`' output (a whole team of this game's shape)."""
 
 
 def make_algorithm(cfg: DictConfig, env: LeaderFollowerEnv, seeds: list[int]) -> Algorithm:

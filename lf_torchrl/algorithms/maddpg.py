@@ -9,6 +9,7 @@ one fused Adam per role, TorchRL's `SoftUpdate` for the targets. One update (Low
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import torch
@@ -22,6 +23,32 @@ from lf_torchrl.algorithms.base import Algorithm, register
 from lf_torchrl.algorithms.stacking import member, member_optimizer, stack_members, stack_optimizers
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 
+ACTOR = "actor_params."  # the loss's state-dict prefix of the actors' weights (targets excluded)
+
+
+@dataclass
+class MADDPGConfig:
+    """SPEC §5: MADDPG with openai/maddpg's defaults; `algo=iddpg` gives each critic only its own view."""
+
+    name: str = "maddpg"
+    centralised: bool = True  # the critic sees every predator's observation and action
+    hidden: list[int] = field(default_factory=lambda: [64, 64])
+    lr_actor: float = 1e-2
+    lr_critic: float = 1e-2
+    gamma: float = 0.95
+    batch_size: int = 1024
+    tau: float = 0.01  # soft update of target actors and critics
+    buffer_size: int = 1_000_000
+    grad_clip: float = 0.5
+    grad_clip_per_tensor: bool = False  # False: one norm per agent; True: each weight tensor (openai/maddpg)
+    actor_reg: float = 1e-3  # times mean(pre-activation^2)
+    frames_per_update: int = 100  # one update of every agent per this many transitions
+    learning_starts: int | None = None  # transitions before the first update; None: batch_size * 50
+    noise_std: float = 0.1  # Gaussian exploration noise on the tanh force
+    gumbel_tau: float = 1.0  # temperature of the command head's Gumbel-softmax
+    share_follower_params: bool = False
+    precision: str = "fp32"  # fp32 | bf16: autocast of the update's matmuls (weights, Adam, targets, losses stay fp32)
+
 
 @register
 class MADDPG(Algorithm):
@@ -30,6 +57,7 @@ class MADDPG(Algorithm):
 
     name: ClassVar[str] = "maddpg"
     off_policy: ClassVar[bool] = True
+    schema: ClassVar[type] = MADDPGConfig
     centralised: ClassVar[bool] = True  # each critic sees every predator's observation and action
 
     def __init__(self, cfg: DictConfig, env: LeaderFollowerEnv, seeds: list[int]) -> None:
@@ -99,6 +127,18 @@ class MADDPG(Algorithm):
         self.loss.load_state_dict(stack_members([s["loss"] for s in states]))
         self.actor_opt.load_state_dict(stack_optimizers([s["actor_opt"] for s in states]))
         self.critic_opt.load_state_dict(stack_optimizers([s["critic_opt"] for s in states]))
+
+    @classmethod
+    def actor_weights(cls, state: dict[str, Any]) -> dict[str, torch.Tensor]:
+        return {k: v for k, v in state["loss"].items() if k.startswith(ACTOR)}
+
+    def actor_state(self) -> dict[str, torch.Tensor]:
+        return self.actor_weights({"loss": self.loss.state_dict()})
+
+    def load_actor(self, weights: dict[str, torch.Tensor]) -> None:
+        state = self.loss.state_dict()
+        state.update(weights)
+        self.loss.load_state_dict(state)
 
 
 @register

@@ -9,4 +9,4 @@ defaults:
 cpus_per_task: ${slurm_cpus:${threads}}  # = threads (threads=0, torch's default, asks for 2)
 tasks_per_node: 1
 timeout_min: 60
-mem_gb: ${slurm_mem_gb:${experiment.seeds},${algo.buffer_size}}  # 2 GB + the buffers (0.85 GiB a seed at 1e6)
+mem_gb: ${slurm_mem_gb:${experiment.seeds},${oc.select:algo.buffer_size,0}}  # 2 GB + the buffers (0.85 GiB a seed at 1e6)

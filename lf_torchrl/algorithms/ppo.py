@@ -1,0 +1,444 @@
+"""MAPPO (centralised critics: every agent's value sees every predator's observation) and IPPO (each value
+sees its own agent only), for S seeds stacked, from TorchRL's PPO parts.
+
+One update per collected batch (on-policy): the env's done flags expanded to each group (`DoneTransform`),
+the values of every agent in one ensemble pass, `GAE` per group, advantages normalised per seed and group,
+then `algo.epochs` passes over the batch in `algo.minibatches` minibatches; each group's policy
+loss is a `ClipPPOLoss` that reads only its group's keys (the leader's gets its force and its command).
+
+The policy is one `AgentEnsemble` (every agent of every seed in three batched matmuls) writing each
+group's distribution parameters; `ProbabilisticTensorDictModule`s turn them into the leader's composite
+distribution (a `TanhNormal` force and a `OneHotCategorical` command, one log-prob per head) and the
+followers' `TanhNormal`. Collection samples those distributions by hand from each seed's own generator
+(torch's distributions draw from the global one, which would tie a seed's numbers to its peers);
+log-probs, modes and the loss are TorchRL's.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import torch
+import torch.nn.functional as F
+from omegaconf import DictConfig
+from tensordict import TensorDict, TensorDictBase
+from tensordict.nn import (
+    CompositeDistribution,
+    ProbabilisticTensorDictModule,
+    TensorDictModuleBase,
+    set_composite_lp_aggregate,
+)
+from tensordict.nn.utils import biased_softplus
+from torch import nn
+from torchrl.envs.transforms import DoneTransform
+from torchrl.envs.utils import ExplorationType, exploration_type
+from torchrl.modules import OneHotCategorical, TanhNormal
+from torchrl.objectives import ClipPPOLoss
+from torchrl.objectives.value import GAE
+
+from lf_torchrl.agents.models import FORCE, AgentEnsemble, JointLayout, agent_slots, draw, joint_obs, padded_obs
+from lf_torchrl.algorithms.base import Algorithm, LearningError, register
+from lf_torchrl.algorithms.stacking import member, member_optimizer, stack_members, stack_optimizers
+from lf_torchrl.env.leader_follower import N_COMMANDS, LeaderFollowerEnv
+
+GROUPS = ("leader", "followers")
+PRECISIONS = ("fp32", "bf16")
+
+
+@dataclass
+class PPOConfig:
+    """MAPPO / IPPO (conf/algo/mappo.yaml, ippo.yaml): the clipped PPO objective over GAE advantages."""
+
+    name: str = "mappo"
+    centralised: bool = True  # each value sees every predator's observation (MAPPO); false: its own (IPPO)
+    hidden: list[int] = field(default_factory=lambda: [64, 64])
+    # Followers share one policy and one value network (they are interchangeable; BenchMARL's default): three
+    # times the samples per network. The leader, which alone sees the prey and speaks, has its own.
+    share_follower_params: bool = True
+    lr: float = 3e-4  # Adam, actors and values alike
+    gamma: float = 0.95
+    lmbda: float = 0.95  # GAE's lambda
+    clip_epsilon: float = 0.2
+    epochs: int = 10  # passes over each collected batch
+    minibatches: int = 4  # gradient steps per epoch, each on that share of the batch's frames (of one seed)
+    entropy_coef: float = 0.01  # times the Gaussian's (before tanh) plus the command's entropy
+    max_grad_norm: float = 0.5  # one norm per agent
+    # The values are learnt in units of this many reward units: returns here run to tens (a capture pays 3-6
+    # to every predator), and Adam moves a weight by about `lr` a step, so unscaled targets are learnt slowly.
+    value_scale: float = 10.0
+    precision: str = "fp32"  # fp32 | bf16: bf16 autocast of the update's matmuls; weights, Adam, losses fp32
+
+
+def check(cfg: DictConfig) -> None:
+    """Refuse a value the update cannot use, naming its key."""
+    rules = {
+        "lr": cfg.lr > 0,
+        "gamma": 0 < cfg.gamma <= 1,
+        "lmbda": 0 <= cfg.lmbda <= 1,
+        "clip_epsilon": cfg.clip_epsilon > 0,
+        "epochs": cfg.epochs >= 1,
+        "minibatches": cfg.minibatches >= 1,
+        "entropy_coef": cfg.entropy_coef >= 0,
+        "max_grad_norm": cfg.max_grad_norm > 0,
+        "value_scale": cfg.value_scale > 0,
+        "hidden": len(cfg.hidden) >= 1 and all(h >= 1 for h in cfg.hidden),
+    }
+    for key, ok in rules.items():
+        if not ok:
+            raise ValueError(f"algo.{key}={cfg[key]!r} is not allowed (algo={cfg.name})")
+    if cfg.precision not in PRECISIONS:
+        raise ValueError(f"algo.precision={cfg.precision!r} is not allowed: one of {PRECISIONS}")
+
+
+class Params(nn.Module):
+    """Every agent's distribution parameters from its observation, all seeds in one ensemble pass: writes
+    ("params", group, "action", "loc" | "scale") and ("params", "leader", "command", "logits")."""
+
+    def __init__(self, layout: JointLayout, cfg: DictConfig, members: int, generators: list) -> None:
+        super().__init__()
+        self.layout, self.members = layout, members
+        self.commands = layout.act_dims[0] > FORCE
+        out = 2 * FORCE + (N_COMMANDS if self.commands else 0)  # loc, scale, command logits (leader only)
+        slots = agent_slots(layout.n_agents, cfg.share_follower_params)
+        self.net = AgentEnsemble(slots, layout.max_obs, out, tuple(cfg.hidden), members, generators)
+        self.scale = biased_softplus(1.0)  # TorchRL's NormalParamExtractor mapping: scale 1 at 0, above 0.01
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        M, A = self.members, self.layout.n_agents
+        raw = self.net(padded_obs(td, self.layout, M))  # [M * A, N, out]
+        raw = raw.float().unflatten(0, (M, A)).transpose(1, 2).reshape(*td.batch_size, A, -1)  # [.., A, out]
+        loc, scale = raw[..., :FORCE], self.scale(raw[..., FORCE : 2 * FORCE])
+        params = {
+            "leader": {"action": {"loc": loc[..., :1, :], "scale": scale[..., :1, :]}},
+            "followers": {"action": {"loc": loc[..., 1:, :], "scale": scale[..., 1:, :]}},
+        }
+        if self.commands:
+            params["leader"]["command"] = {"logits": raw[..., :1, 2 * FORCE :]}
+        td.set("params", TensorDict(params, td.batch_size))
+        return td
+
+
+def heads(commands: bool) -> dict[str, ProbabilisticTensorDictModule]:
+    """Each group's distribution over its actions, from the parameters `Params` wrote."""
+    leader = {("leader", "action"): TanhNormal}
+    if commands:
+        leader[("leader", "command")] = OneHotCategorical
+    return {
+        "leader": ProbabilisticTensorDictModule(
+            in_keys=["params"],
+            out_keys=list(leader),
+            distribution_class=CompositeDistribution,
+            distribution_kwargs={"distribution_map": leader},
+            return_log_prob=True,
+        ),
+        "followers": ProbabilisticTensorDictModule(
+            in_keys={
+                "loc": ("params", "followers", "action", "loc"),
+                "scale": ("params", "followers", "action", "scale"),
+            },
+            out_keys=[("followers", "action")],
+            distribution_class=TanhNormal,
+            return_log_prob=True,
+        ),
+    }
+
+
+class Values(nn.Module):
+    """Every agent's V, all seeds in one ensemble pass: [.., A, 1] from the joint (MAPPO) or own (IPPO) view."""
+
+    def __init__(self, layout: JointLayout, cfg: DictConfig, members: int, generators: list) -> None:
+        super().__init__()
+        self.layout, self.members, self.centralised = layout, members, cfg.centralised
+        in_dim = layout.joint_obs if cfg.centralised else layout.max_obs
+        slots = agent_slots(layout.n_agents, cfg.share_follower_params)
+        self.net = AgentEnsemble(slots, in_dim, 1, tuple(cfg.hidden), members, generators)
+
+    def forward(self, td: TensorDictBase) -> torch.Tensor:
+        """`td` [M, N] -> V [M, N, A, 1]."""
+        M, A = self.members, self.layout.n_agents
+        if self.centralised:  # every agent's first layer reads the same joint observation: one bmm a seed
+            w, b = self.net.layer(0)  # [M * A, J, H], [M * A, 1, H]
+            J, H = w.shape[1:]
+            w = w.unflatten(0, (M, A)).transpose(1, 2).reshape(M, J, A * H)
+            x = torch.bmm(joint_obs(td).reshape(M, -1, J), w).unflatten(-1, (A, H)).transpose(1, 2).flatten(0, 1)
+            v = self.net(x + b, start=1)
+        else:
+            v = self.net(padded_obs(td, self.layout, M))
+        return v.unflatten(0, (M, A)).transpose(1, 2)
+
+
+def action_keys(head: ProbabilisticTensorDictModule) -> list[tuple[str, str]]:
+    """The actions a head draws (its out_keys less their log-probs)."""
+    return [k for k in head.out_keys if not k[-1].endswith("_log_prob")]
+
+
+def log_prob_key(action: tuple[str, str]) -> tuple[str, str]:
+    return (*action[:-1], action[-1] + "_log_prob")
+
+
+def log_probs(head: ProbabilisticTensorDictModule, td: TensorDictBase) -> TensorDictBase:
+    """Per-head log-probs of the actions in `td` (("leader", "command_log_prob"), ...)."""
+    keys = action_keys(head)
+    with set_composite_lp_aggregate(False):
+        dist = head.get_dist(td)
+        if isinstance(dist, CompositeDistribution):
+            return dist.log_prob(td.select(*keys))
+        return TensorDict({log_prob_key(keys[0]): dist.log_prob(td.get(keys[0]))}, td.batch_size)
+
+
+class PPOPolicy(TensorDictModuleBase):
+    """The predators' joint stochastic policy for collectors and evaluation: samples under TorchRL's RANDOM
+    exploration type (each seed's block of games from its own generator) and writes the log-probs; plays the
+    distributions' deterministic samples (tanh of the mean force, the most likely command) under DETERMINISTIC."""
+
+    def __init__(self, params: Params, heads: dict, generators: list[torch.Generator]) -> None:
+        super().__init__()
+        self.params, self.heads, self.generators = params, heads, generators
+        self.in_keys = [("leader", "observation"), ("followers", "observation")]
+        self.out_keys = [k for h in heads.values() for k in h.out_keys]  # actions and their log-probs
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        self.params(td)
+        greedy = exploration_type() in (ExplorationType.DETERMINISTIC, ExplorationType.MODE)
+        M = self.params.members
+        for group, head in self.heads.items():
+            if greedy:
+                with set_composite_lp_aggregate(False):
+                    sample = head.get_dist(td).deterministic_sample
+                keys = action_keys(head)
+                sample = sample if isinstance(sample, TensorDictBase) else TensorDict({keys[0]: sample})
+                dtype = td.get(("leader", "observation")).dtype  # the env's (the command's mode is an integer one-hot)
+                for key in keys:
+                    td.set(key, sample.get(key).to(dtype))
+                continue
+            p = td.get(("params", group, "action"))
+            per_seed = lambda t: (M, t.shape[0] // M, *t.shape[1:])  # noqa: E731  (the env's games: M blocks)
+            eps = draw(torch.randn, per_seed(p["loc"]), self.generators, p["loc"]).view_as(p["loc"])
+            td.set((group, "action"), torch.tanh(p["loc"] + p["scale"] * eps))
+            if ("params", group, "command") in td.keys(True):
+                logits = td.get(("params", group, "command", "logits"))
+                u = draw(torch.rand, per_seed(logits), self.generators, logits).view_as(logits)
+                gumbel = -u.clamp_min(torch.finfo(u.dtype).tiny).log().neg().log()
+                td.set((group, "command"), F.one_hot((logits + gumbel).argmax(-1), N_COMMANDS).to(logits.dtype))
+            td.update(log_probs(head, td))
+        td.exclude("params", inplace=True)
+        return td
+
+
+@register
+class MAPPO(Algorithm):
+    """On-policy: each collected batch is used for `algo.epochs` passes, then dropped."""
+
+    name: ClassVar[str] = "mappo"
+    off_policy: ClassVar[bool] = False
+    centralised: ClassVar[bool] = True
+    schema: ClassVar[type] = PPOConfig
+
+    def __init__(self, cfg: DictConfig, env: LeaderFollowerEnv, seeds: list[int]) -> None:
+        super().__init__(cfg, env, seeds)
+        check(cfg)
+        if cfg.centralised != self.centralised:
+            raise ValueError(
+                f"algo.centralised={cfg.centralised} contradicts algo.name={self.name}: "
+                f"{'algo=mappo' if cfg.centralised else 'algo=ippo'} is that algorithm"
+            )
+        M = len(seeds)
+        init = [torch.Generator().manual_seed(s) for s in seeds]  # weights; then each seed's learning generator
+        self.layout = JointLayout.of(env)
+        self.params = Params(self.layout, cfg, M, init).to(env.device)
+        self.values = Values(self.layout, cfg, M, init).to(env.device)
+        self.generators = [
+            torch.Generator(device=env.device).manual_seed(int(torch.randint(2**62, (), generator=g))) for g in init
+        ]
+        self.heads = heads(env.commands)
+        self.policy = PPOPolicy(self.params, self.heads, self.generators)
+        self.done = {g: DoneTransform(reward_key=(g, "reward"), done_keys=["done", "terminated"]) for g in GROUPS}
+        self.gae = {g: GAE(gamma=cfg.gamma, lmbda=cfg.lmbda, value_network=None) for g in GROUPS}
+        self.losses = {}
+        for g in GROUPS:
+            self.gae[g].set_keys(
+                reward=(g, "reward"),
+                done=(g, "done"),
+                terminated=(g, "terminated"),
+                value=(g, "state_value"),
+                advantage=(g, "advantage"),
+                value_target=(g, "value_target"),
+            )
+            head = self.heads[g]
+            self.losses[g] = ClipPPOLoss(
+                head, None, clip_epsilon=cfg.clip_epsilon, entropy_bonus=False, reduction="none", functional=False
+            )
+            keys = action_keys(head)  # several heads: a list of keys (a composite); one: the key itself
+            self.losses[g].set_keys(
+                advantage=(g, "advantage"),
+                action=keys if len(keys) > 1 else keys[0],
+                sample_log_prob=[log_prob_key(k) for k in keys] if len(keys) > 1 else log_prob_key(keys[0]),
+            )
+        self.actor_opt = torch.optim.Adam(self.params.parameters(), lr=cfg.lr, fused=True)
+        self.critic_opt = torch.optim.Adam(self.values.parameters(), lr=cfg.lr, fused=True)
+        self.gradient_steps = 0
+
+    # ------------------------------------------------------------------ the update
+
+    def update(self, batch: TensorDictBase) -> TensorDictBase:
+        """`algo.epochs` passes over the batch just collected ([S * games, steps]); the last minibatch's losses."""
+        cfg = self.cfg
+        data = self.advantages(batch)  # [M, frames]
+        frames = data.shape[1]
+        if cfg.minibatches > frames:
+            raise ValueError(
+                f"algo.minibatches={cfg.minibatches} is more than a batch's {frames} frames per seed "
+                "(experiment.num_envs * experiment.steps_per_batch)"
+            )
+        size = frames // cfg.minibatches  # a remainder of frames sits out that epoch
+        losses = None
+        for _ in range(cfg.epochs):
+            order = torch.stack([torch.randperm(frames, generator=g, device=data.device) for g in self.generators])
+            for i in range(cfg.minibatches):
+                losses = self.step(gather(data, order[:, i * size : (i + 1) * size]))
+        return losses
+
+    @torch.no_grad()
+    def advantages(self, batch: TensorDictBase) -> TensorDictBase:
+        """The batch as [M, frames] with every group's done, value, advantage (normalised) and value target."""
+        M = len(self.seeds)
+        games, steps = batch.shape[0] // M, batch.shape[1]
+        data = batch.reshape(M, games, steps)  # seed m's games are block m
+        for g in GROUPS:
+            self.done[g](data)
+        with self.autocast():
+            now = self.values(data.reshape(M, -1)).float() * self.cfg.value_scale
+            after = self.values(data["next"].reshape(M, -1)).float() * self.cfg.value_scale
+        for v, td in ((now, data), (after, data["next"])):
+            v = v.unflatten(1, (games, steps))
+            td.set(("leader", "state_value"), v[..., :1, :])
+            td.set(("followers", "state_value"), v[..., 1:, :])
+        for g in GROUPS:
+            self.gae[g](data, time_dim=2)
+        keep = [(g, k) for g in GROUPS for k in ("observation", "advantage", "value_target")]
+        keep += [k for head in self.heads.values() for a in action_keys(head) for k in (a, log_prob_key(a))]
+        data = data.select(*keep).reshape(M, -1)  # what the minibatches need: gathered 40 times a batch
+        for g in GROUPS:  # per seed and group, over the batch's frames and the group's agents
+            adv = data.get((g, "advantage"))
+            mean = adv.mean(dim=(1, 2, 3), keepdim=True)
+            std = adv.std(dim=(1, 2, 3), keepdim=True)
+            data.set((g, "advantage"), (adv - mean) / std.clamp_min(1e-8))
+        return data
+
+    def step(self, mb: TensorDictBase) -> TensorDictBase:
+        """One gradient step of every seed's actors and values from a minibatch [M, b]."""
+        cfg = self.cfg
+        with self.autocast():
+            self.params(mb)
+            value = self.values(mb)
+        out = {}
+        with set_composite_lp_aggregate(False):
+            for g in GROUPS:
+                lo = self.losses[g](mb)["loss_objective"].float()  # [M, b, agents]
+                out[f"loss_objective_{g}"] = lo.mean(dim=(1, 2))
+        v = value.float()
+        target = torch.cat([mb.get(("leader", "value_target")), mb.get(("followers", "value_target"))], -2)
+        out["loss_critic"] = (v - target / cfg.value_scale).pow(2).mean(dim=(1, 2, 3))
+        entropy = self.entropy(mb.get("params"))
+        out.update(entropy)
+        loss_entropy = -cfg.entropy_coef * sum(entropy.values())
+        self.check_finite(out)
+        total = out["loss_objective_leader"] + out["loss_objective_followers"] + out["loss_critic"] + loss_entropy
+        self.actor_opt.zero_grad(set_to_none=True)
+        self.critic_opt.zero_grad(set_to_none=True)
+        total.sum().backward()  # seeds' losses are separate terms of separate weights: each gets its own gradient
+        for net in (self.params.net, self.values.net):
+            clip_per_agent(net, cfg.max_grad_norm)
+        self.actor_opt.step()
+        self.critic_opt.step()
+        self.gradient_steps += 1
+        return TensorDict({k: v.detach() for k, v in out.items()}, [len(self.seeds)])
+
+    def entropy(self, params: TensorDictBase) -> dict[str, torch.Tensor]:
+        """Per seed: the Gaussians' entropy before the tanh (closed form; TorchRL estimates TanhNormal's by
+        sampling the global generator) averaged over agents, and the command's."""
+        scale = torch.cat([params["leader", "action", "scale"], params["followers", "action", "scale"]], -2).float()
+        gauss = (0.5 + 0.5 * math.log(2 * math.pi) + scale.log()).sum(-1)  # [M, b, A]
+        out = {"entropy_force": gauss.mean(dim=(1, 2))}
+        if ("leader", "command") in params.keys(True):
+            logits = params["leader", "command", "logits"].float()
+            logp = logits.log_softmax(-1)
+            out["entropy_command"] = -(logp.exp() * logp).sum(-1).mean(dim=(1, 2))
+        return out
+
+    def check_finite(self, out: dict[str, torch.Tensor]) -> None:
+        """A non-finite loss, or a command distribution collapsed to one command, stops the run here."""
+        for key, value in out.items():
+            if not torch.isfinite(value).all():
+                bad = [self.seeds[m] for m in (~torch.isfinite(value)).nonzero()[:, 0].tolist()]
+                raise LearningError(f"{key} is not finite at gradient step {self.gradient_steps} (seeds {bad})")
+        if "entropy_command" in out and (out["entropy_command"] < 1e-6).any():
+            bad = [self.seeds[m] for m in (out["entropy_command"] < 1e-6).nonzero()[:, 0].tolist()]
+            raise LearningError(
+                f"entropy_command is at zero at gradient step {self.gradient_steps} (seeds {bad}): the leader's "
+                "command distribution collapsed; raise algo.entropy_coef"
+            )
+
+    def autocast(self) -> torch.autocast:
+        device = self.params.net.weights[0].device.type
+        return torch.autocast(device, dtype=torch.bfloat16, enabled=self.cfg.precision == "bf16")
+
+    def scalars(self, losses: TensorDictBase) -> dict[str, list[float]]:
+        return {k: v.tolist() for k, v in losses.items()}
+
+    # ------------------------------------------------------------------ per-seed state
+
+    def state(self, m: int) -> dict[str, Any]:
+        M = len(self.seeds)
+        return {
+            "actor": member(self.params.state_dict(), m, M),
+            "values": member(self.values.state_dict(), m, M),
+            "actor_opt": member_optimizer(self.actor_opt.state_dict(), m, M),
+            "critic_opt": member_optimizer(self.critic_opt.state_dict(), m, M),
+            "gradient_steps": self.gradient_steps,
+        }
+
+    def load_states(self, states: list[dict[str, Any]]) -> None:
+        self.params.load_state_dict(stack_members([s["actor"] for s in states]))
+        self.values.load_state_dict(stack_members([s["values"] for s in states]))
+        self.actor_opt.load_state_dict(stack_optimizers([s["actor_opt"] for s in states]))
+        self.critic_opt.load_state_dict(stack_optimizers([s["critic_opt"] for s in states]))
+        self.gradient_steps = states[0]["gradient_steps"]
+
+    @classmethod
+    def actor_weights(cls, state: dict[str, Any]) -> dict[str, torch.Tensor]:
+        return dict(state["actor"])
+
+    def actor_state(self) -> dict[str, torch.Tensor]:
+        return self.params.state_dict()
+
+    def load_actor(self, weights: dict[str, torch.Tensor]) -> None:
+        self.params.load_state_dict(weights)
+
+
+@register
+class IPPO(MAPPO):
+    """MAPPO with decentralised values: V_i sees only agent i's observation."""
+
+    name: ClassVar[str] = "ippo"
+    centralised: ClassVar[bool] = False
+
+
+def gather(data: TensorDictBase, idx: torch.Tensor) -> TensorDictBase:
+    """Frames `idx[m]` of seed m's row: [M, frames] -> [M, b]."""
+    M, frames = data.shape
+    rows = idx + frames * torch.arange(M, device=idx.device).unsqueeze(1)
+    return data.reshape(-1)[rows.flatten()].reshape(idx.shape)
+
+
+def clip_per_agent(net: AgentEnsemble, max_norm: float) -> None:
+    """Clip each agent's (each ensemble slot's) gradient to `max_norm`, as `clip_grad_norm_` would alone."""
+    grads = [p.grad for p in net.parameters() if p.grad is not None]
+    if not grads:
+        return
+    norms = torch.stack([g.flatten(1).pow(2).sum(1) for g in grads]).sum(0).sqrt()  # [slots]
+    scale = (max_norm / (norms + 1e-6)).clamp(max=1.0)
+    for g in grads:
+        g.mul_(scale.view(-1, *([1] * (g.dim() - 1))))

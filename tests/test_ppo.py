@@ -1,0 +1,210 @@
+"""MAPPO and IPPO (lf_torchrl/algorithms/ppo.py): GAE's done handling by hand, what each critic and each
+group's loss sees, seeds together as alone, bit-identical resume, refused values, a non-finite stop."""
+
+import math
+from pathlib import Path
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from lf_torchrl import checkpoint
+from lf_torchrl.algorithms import LearningError, ppo
+from lf_torchrl.evaluate import evaluate_run
+from lf_torchrl.learner import build
+from lf_torchrl.policies import export
+from lf_torchrl.train import run
+from runs import metric_rows, tiny_cfg
+
+GAMMA, LMBDA = 0.9, 0.8
+
+
+def _algorithm(*overrides: str) -> ppo.MAPPO:
+    return build(tiny_cfg("algo=mappo", f"algo.gamma={GAMMA}", f"algo.lmbda={LMBDA}", *overrides)).algorithm
+
+
+def _by_hand(r, v, v_next, done, terminated):
+    """GAE backwards in plain Python: delta_t = r_t + g V'_t (1 - term_t) - V_t; A_t = delta_t + g l (1 - done_t) A'."""
+    adv, running = [0.0] * len(r), 0.0
+    for t in reversed(range(len(r))):
+        delta = r[t] + GAMMA * v_next[t] * (1 - terminated[t]) - v[t]
+        running = delta + GAMMA * LMBDA * (1 - done[t]) * running
+        adv[t] = running
+    return adv
+
+
+@pytest.mark.parametrize("end", ["truncated", "terminated"])
+def test_gae_with_the_done_handling_matches_a_hand_computation(end: str) -> None:
+    """One game, 3 steps; the episode ends after step 2 (a time limit: bootstrap from V of the last observation;
+    a termination: no bootstrap), and step 3 starts the next one."""
+    algo = _algorithm()
+    r = {"leader": [1.0, 2.0, 0.5], "followers": [[0.0, 1.0, 2.0], [3.0, 0.0, 1.0], [1.0, 1.0, 0.0]]}
+    v = {"leader": [0.5, 1.5, -1.0], "followers": [[1.0, 0.0, 2.0], [0.5, 0.5, 0.5], [2.0, 1.0, 0.0]]}
+    v_next = {"leader": [1.5, 4.0, 0.25], "followers": [[0.5, 0.5, 0.5], [3.0, 2.0, 1.0], [1.0, 0.0, 2.0]]}
+    done, terminated = [0, 1, 0], [0, 1 if end == "terminated" else 0, 0]
+    lead = lambda x: torch.tensor(x).view(1, 3, 1, 1)  # noqa: E731  [games, steps, agents, 1]
+    foll = lambda x: torch.tensor(x).view(1, 3, 3, 1)  # noqa: E731
+    flag = lambda x: torch.tensor(x, dtype=torch.bool).view(1, 3, 1)  # noqa: E731
+    td = TensorDict(
+        {
+            "leader": {"state_value": lead(v["leader"])},
+            "followers": {"state_value": foll(v["followers"])},
+            "next": {
+                "leader": {"reward": lead(r["leader"]), "state_value": lead(v_next["leader"])},
+                "followers": {"reward": foll(r["followers"]), "state_value": foll(v_next["followers"])},
+                "done": flag(done),
+                "terminated": flag(terminated),
+            },
+        },
+        [1, 3],
+    )
+    for g in ppo.GROUPS:  # the algorithm's own DoneTransform and GAE
+        algo.done[g](td)
+        algo.gae[g](td)
+    expected = _by_hand(r["leader"], v["leader"], v_next["leader"], done, terminated)
+    assert td["leader", "advantage"].flatten().tolist() == pytest.approx(expected, abs=1e-6)
+    for i in range(3):
+        column = [row[i] for row in r["followers"]], [row[i] for row in v["followers"]]
+        expected = _by_hand(*column, [row[i] for row in v_next["followers"]], done, terminated)
+        assert td["followers", "advantage"][0, :, i, 0].tolist() == pytest.approx(expected, abs=1e-6)
+    assert td["followers", "value_target"].allclose(td["followers", "advantage"] + td["followers", "state_value"])
+    # the step after the end is not reached back into: A_2 is its own delta, A_1 no later term
+    assert td["leader", "advantage"][0, 1, 0, 0].item() == pytest.approx(
+        r["leader"][1] + (0 if end == "terminated" else GAMMA * v_next["leader"][1]) - v["leader"][1]
+    )
+
+
+@pytest.mark.parametrize(("name", "centralised"), [("mappo", True), ("ippo", False)])
+def test_a_mappo_value_sees_every_agent_an_ippo_value_only_its_own(name: str, centralised: bool) -> None:
+    algo = _algorithm(f"algo={name}") if name == "mappo" else build(tiny_cfg("algo=ippo")).algorithm
+    env = build(tiny_cfg(f"algo={name}")).env
+    td = env.reset()[:1].unsqueeze(0)  # [M=1, N=1]
+    obs = {g: td.get((g, "observation")).clone().requires_grad_() for g in ppo.GROUPS}
+    for g in ppo.GROUPS:
+        td.set((g, "observation"), obs[g])
+    values = algo.values(td)[0, 0, :, 0]  # [A]
+    A = values.shape[0]
+    for i in range(A):
+        grads = torch.autograd.grad(values[i], [obs["leader"], obs["followers"]], retain_graph=True)
+        per_agent = torch.cat([grads[0][0, 0].abs().sum(-1), grads[1][0, 0].abs().sum(-1)])  # [A]: d V_i / d o_j
+        for j in range(A):
+            if centralised or i == j:
+                assert per_agent[j] > 0, (i, j)
+            else:
+                assert per_agent[j] == 0, (i, j)
+
+
+def _minibatch(algo: ppo.MAPPO) -> TensorDict:
+    """A collected batch's minibatch as the update sees it: [M, frames] with advantages and log-probs."""
+    env = build(tiny_cfg("algo=mappo")).env
+    with torch.no_grad():
+        batch = env.rollout(5, algo.policy, break_when_any_done=False)  # [4 games, 5 steps]
+    return algo.advantages(batch)
+
+
+def test_each_groups_loss_reaches_only_its_own_agents() -> None:
+    algo = _algorithm()
+    mb = _minibatch(algo)
+    slots = torch.tensor(algo.params.net.slots)  # agent -> its parameter slot (followers share one)
+    for g, mine in (("leader", slots[:1]), ("followers", slots[1:])):
+        algo.params(mb)
+        loss = algo.losses[g](mb)["loss_objective"].mean()
+        grads = torch.autograd.grad(loss, list(algo.params.net.weights), allow_unused=True)
+        for grad in grads:
+            touched = grad.flatten(1).abs().sum(1) > 0  # per slot
+            assert touched[mine].all() and touched.sum() == len(set(mine.tolist())), g
+    # the leader's loss reads its command's log-prob, the followers' does not
+    algo.params(mb)
+    before = {g: algo.losses[g](mb)["loss_objective"].mean().item() for g in ppo.GROUPS}
+    mb.set(("leader", "command_log_prob"), mb.get(("leader", "command_log_prob")) - 0.1)
+    algo.params(mb)
+    after = {g: algo.losses[g](mb)["loss_objective"].mean().item() for g in ppo.GROUPS}
+    assert after["leader"] != before["leader"] and after["followers"] == before["followers"]
+
+
+def test_the_collecting_policy_writes_its_own_log_probs_and_greedy_plays_the_modes() -> None:
+    algo = _algorithm()
+    env = build(tiny_cfg("algo=mappo")).env
+    td = algo.policy(env.reset())
+    assert "params" not in td  # the collector stores actions and log-probs, not the parameters
+    algo.params(td)
+    for head in algo.heads.values():
+        again = ppo.log_probs(head, td)
+        for key in again.keys(True, True):
+            assert torch.allclose(again.get(key), td.get(key)), key
+    assert td["leader", "command"].sum(-1).eq(1).all()  # a one-hot
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        greedy = algo.policy(env.reset())
+    algo.params(greedy)
+    assert torch.allclose(greedy["followers", "action"], greedy["params", "followers", "action", "loc"].tanh())
+    assert greedy["leader", "command"].argmax(-1).equal(greedy["params", "leader", "command", "logits"].argmax(-1))
+
+
+@pytest.mark.parametrize("name", ["mappo", "ippo"])
+def test_seeds_trained_together_equal_seeds_trained_alone(tmp_path: Path, name: str) -> None:
+    together = run(tiny_cfg(f"algo={name}", "experiment.seeds=2", "seed=3"), tmp_path / "pop" / "run_seed3")
+    alone = run(tiny_cfg(f"algo={name}", "seed=4"), tmp_path / "alone")
+    assert together[1]["final_eval"]["captures"] == alone["final_eval"]["captures"]
+    rows_a, rows_b = metric_rows(tmp_path / "pop" / "run_seed4"), metric_rows(tmp_path / "alone")
+    assert [r["train_captures_per_episode"] for r in rows_a] == [r["train_captures_per_episode"] for r in rows_b]
+    for ra, rb in zip(rows_a, rows_b, strict=True):
+        assert float(ra["loss_critic"]) == pytest.approx(float(rb["loss_critic"]), rel=1e-4, abs=1e-5)
+    a = checkpoint.load(tmp_path / "pop" / "run_seed4" / "checkpoint.pt")["actor"]
+    b = checkpoint.load(tmp_path / "alone" / "checkpoint.pt")["actor"]
+    for key in b:
+        assert torch.allclose(a[key], b[key], atol=1e-5), key
+
+
+def test_resume_is_bit_identical(tmp_path: Path) -> None:
+    straight = run(tiny_cfg("algo=mappo"), tmp_path / "straight")
+    assert run(tiny_cfg("algo=mappo", "experiment.stop_after_batches=3"), tmp_path / "stopped") is None
+    resumed = run(tiny_cfg("algo=mappo", "resume=auto"), tmp_path / "stopped")
+    assert resumed["final_eval"] == straight["final_eval"]
+    assert metric_rows(tmp_path / "stopped") == metric_rows(tmp_path / "straight")
+    a, b = (checkpoint.load(tmp_path / d / "checkpoint.pt") for d in ("stopped", "straight"))
+    for part in ("actor", "values"):
+        for key in a[part]:
+            assert a[part][key].equal(b[part][key]), (part, key)
+
+
+@pytest.mark.parametrize(
+    ("override", "key"),
+    [
+        ("algo.epochs=0", "algo.epochs=0"),
+        ("algo.clip_epsilon=-0.1", "algo.clip_epsilon=-0.1"),
+        ("algo.lmbda=1.5", "algo.lmbda=1.5"),
+        ("algo.precision=fp16", "algo.precision='fp16'"),
+        ("algo.centralised=false", "algo.centralised=False contradicts algo.name=mappo"),
+        ("algo.minibatches=1000", "algo.minibatches=1000"),
+    ],
+)
+def test_bad_algo_values_are_refused_naming_the_key(tmp_path: Path, override: str, key: str) -> None:
+    with pytest.raises(ValueError, match=key.replace("(", r"\(").replace("[", r"\[")):
+        run(tiny_cfg("algo=mappo", override), tmp_path / "run")
+
+
+def test_a_non_finite_loss_stops_the_run_after_a_checkpoint(tmp_path: Path, monkeypatch) -> None:
+    real = ppo.Values.forward
+    calls = {"n": 0}
+
+    def poisoned(self, td):  # finite for the first batch's update, NaN from the second
+        calls["n"] += 1
+        out = real(self, td)
+        return out * math.nan if calls["n"] > 6 else out
+
+    monkeypatch.setattr(ppo.Values, "forward", poisoned)
+    with pytest.raises(
+        LearningError, match=r"loss_\w+ is not finite at gradient step \d+ \(seeds \[0\]\) \(batch 2\); checkpointed"
+    ):
+        run(tiny_cfg("algo=mappo"), tmp_path / "run")
+    assert (tmp_path / "run" / "checkpoint.pt").is_file() and not (tmp_path / "run" / "summary.json").exists()
+
+
+def test_a_mappo_team_ships_as_a_policy_file_and_evaluates_the_same(tmp_path: Path) -> None:
+    run(tiny_cfg("algo=mappo"), tmp_path / "run")
+    path = export(tmp_path / "run", tmp_path / "team.pt")
+    from_run = evaluate_run(tmp_path / "run", episodes=20, record=0)
+    from_file = evaluate_run(path, episodes=20, record=0)
+    assert from_file["trained"] == from_run["trained"]
+    assert from_run["trained"] != from_run["untrained"]
