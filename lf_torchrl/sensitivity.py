@@ -1,7 +1,8 @@
 """`lf-report sweep=<dir> paper=outputs/paper`: the paper's claims under each reading (SPEC §8).
 
 A sweep with several readings (`<reading>/<reward>_<algo>_seed<s>`) and algorithms is split into
-columns: one per reading of MADDPG, plus `iddpg` (decentralised critics under the paper reading).
+columns: one per reading of MADDPG, plus one per other algorithm under the paper reading: `iddpg`
+(decentralised critics), `mappo` and `ippo` (the on-policy family).
 The paper column comes from the sweep's own paper runs or, if it has none, from `paper=`. Each
 column gets `report.claims` (Holm-adjusted within the column) and each claim's effect with its 95%
 CI; written to `<sweep>/results.md` with `fig_readings.png` (captures and the leader's share per
@@ -22,7 +23,12 @@ from scipy import stats
 from lf_torchrl.config import READINGS_FOR_ONE_REWARD
 from lf_torchrl.results import SETTINGS, Run, claims, holm_over, load_runs, mean_ci, per_setting, share_interval
 
-COLUMNS = ("paper", "respawn", "narrow_view", "respawn_narrow", "prose_case3", "iddpg")
+COLUMNS = ("paper", "respawn", "narrow_view", "respawn_narrow", "prose_case3", "iddpg", "mappo", "ippo")
+OTHER_ALGORITHMS = {  # columns of another algorithm under the paper reading, as results.md describes them
+    "iddpg": "the paper reading with decentralised critics",
+    "mappo": "the paper reading trained by MAPPO (on-policy, centralised values; its own protocol, README)",
+    "ippo": "the paper reading trained by IPPO (MAPPO with each value seeing its own agent only)",
+}
 COUNTED_AS_EVENTS = ("respawn", "respawn_narrow")  # a capture moves the prey: captures are events, not steps
 BASE = {"respawn_narrow": "respawn"}  # the column a column's captures are compared with; the rest: paper
 # Cells topped up from 5 to 10 seeds because a verdict's p fell between 0.01 and 0.2 (optional stopping: their
@@ -157,11 +163,12 @@ def _row(column: str) -> str:
 
 def results_md(sweep: Path, columns: dict[str, list[Run]], tested: dict[str, dict], vs_base: dict[str, dict]) -> str:
     cols = list(tested)
+    others = "; ".join(f"`{c}` is {OTHER_ALGORITHMS[c]}" for c in cols if c in OTHER_ALGORITHMS)
     lines = [
         f"# Which readings reproduce the paper: `{sweep}`",
         "",
         "Each column is one reading of what the paper leaves open (SPEC §8), MADDPG, the full protocol "
-        "(45,000 episodes, 100,000 greedy steps); `iddpg` is the paper reading with decentralised critics. "
+        f"(45,000 episodes, 100,000 greedy steps){'; ' + others if others else ''}. "
         "A cell: the verdict after Holm's correction, the Holm-adjusted one-sided p, and the effect with its "
         "95% interval: a difference in captures per 100k steps (Welch), or the mean of the seeds' shares "
         "(bootstrap over seeds). Capture claims are tested with Welch's t, one-sided (a rank test beside it "

@@ -123,7 +123,8 @@ def train(
     pop_cfg.experiment.seeds = len(seeds)
     need = check_memory(pop_cfg)
     if len(seeds) > 1:
-        print(f"[lf-train] seeds {seeds} in one process: replay buffers {need / 2**30:.1f} GiB", file=sys.stderr)
+        buffers = f": replay buffers {need / 2**30:.1f} GiB" if need else ""  # on-policy keeps none
+        print(f"[lf-train] seeds {seeds} in one process{buffers}", file=sys.stderr)
     warn_if_bf16_is_emulated(algo_precision=cfg.algo.precision, device=cfg.device)
     cores = FreeCores() if cfg.threads == 0 else None  # threads: 0 follows the cores others leave free
     if cores is not None:
@@ -148,6 +149,8 @@ def train(
             f"experiment.episodes * env.max_steps = {total_frames} frames is not a whole number of batches of "
             f"experiment.num_envs * experiment.steps_per_batch = {frames_per_batch}"
         )
+    if resume_from is not None:  # the collector's first reset then continues the saved games
+        parts.env.load_game_state([p["env"] for p in resume_from])
     collector = Collector(
         parts.env,
         parts.algorithm.policy,
@@ -158,8 +161,6 @@ def train(
         auto_register_policy_transforms=False,
     )
     if resume_from is not None:
-        parts.env.load_game_state([p["env"] for p in resume_from])
-        collector._carrier = parts.env.observe()  # TorchRL's collector cannot restore its carrier (the live obs)
         checkpoint.set_rng_state(resume_from[0]["rng"])
         # after the collector's trial call of the policy, which draws from them
         for gen, payload, d in zip(parts.algorithm.generators, resume_from, run_dirs, strict=True):

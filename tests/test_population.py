@@ -92,6 +92,21 @@ def test_game_state_of_a_block_restores_a_one_block_env() -> None:
         one.load_game_state([both.game_state(0), both.game_state(1)])
 
 
+def test_the_first_reset_after_a_loaded_game_state_continues_it() -> None:
+    """What resume relies on: a collector built after load_game_state starts (with a reset) from those games."""
+    env = LeaderFollowerEnv(num_envs=2, seed=1)
+    env.rollout(7, env.rand_action)
+    saved, obs = env.game_state(), env.observe()
+    other = LeaderFollowerEnv(num_envs=2, seed=5)
+    other.load_game_state(saved)
+    first = other.reset()
+    for key in obs.keys(True, True):
+        assert torch.equal(first.get(key), obs.get(key)), key
+    assert torch.equal(other.positions, env.positions)
+    other.reset()  # the next one starts new games
+    assert not torch.equal(other.positions, env.positions)
+
+
 def test_member_slices_round_trip() -> None:
     state = {"w": torch.arange(12.0).view(6, 2), "b": torch.arange(6.0).view(6, 1, 1)}
     parts = [stacking.member(state, m, 3) for m in range(3)]

@@ -83,6 +83,28 @@ def test_claims_matrix_with_known_answers(tmp_path: Path) -> None:
         assert img.size[0] > 4 * img.size[1]
 
 
+def test_mappo_and_ippo_are_columns_of_their_own_against_the_paper_column(tmp_path: Path) -> None:
+    """On-policy runs under the paper reading: a column each, after iddpg, its own Holm family, compared with
+    the paper column's MADDPG per setting; the leader of MAPPO's case 1 captures most (0.7 in 4 seeds of 4)."""
+    sweep, paper = _sweeps(tmp_path)
+    for seed, n in enumerate((0, 40, -30, 10)):
+        for setting in ("case1", "case2", "case3", "noncom"):
+            _run(sweep, setting, seed, 2000 + n, 0.7 if setting == "case1" else 0.2, algo="mappo")
+            _run(sweep, setting, seed, 1500 + n, 0.2, algo="ippo")
+    out = sensitivity_report(sweep, paper)
+    m = out["matrix"]
+    assert list(m)[-3:] == ["iddpg", "mappo", "ippo"]
+    assert m["mappo"]["table"]["case1"]["seeds"] == [0, 1, 2, 3]
+    assert m["mappo"]["claims"][CASE1_LEADER_MOSTLY]["p"] == 1 / 16  # 4 of 4 above one half
+    assert m["ippo"]["claims"][CASE1_LEADER_MOSTLY]["p"] == 1.0
+    assert m["mappo"]["claims"][CASE1_BEATS_NONCOM]["effect"] == 0  # the same 2000 + n in both settings
+    vs = {r["setting"]: r for r in out["against_base"]["mappo"]["rows"]}
+    assert out["against_base"]["mappo"]["base"] == "paper"
+    assert vs["case2"]["diff"] == 1000  # 2000 + n against the paper column's 1000 + n
+    text = (sweep / "results.md").read_text()
+    assert "`mappo` is the paper reading trained by MAPPO" in text and "| ippo | paper |" in text
+
+
 def test_borrowed_tests_are_repeats_outside_the_family_and_not_counted(tmp_path: Path) -> None:
     """prose_case3 has only its own case 3: the four claims that read case 1, case 2 and non-COM alone are
     the paper column's tests again; its Holm family is its three case-3 claims."""

@@ -105,6 +105,7 @@ class LeaderFollowerEnv(GameStateAccess, EnvBase):
         self._in_curriculum = torch.zeros(B, dtype=torch.bool, device=self.device)
         self._curriculum_over = self.curriculum_cfg.episodes == 0
         self._started = [0] * self.groups  # episodes started in each block; drives its curriculum
+        self._continue_on_reset = False  # set by load_game_state: the next full reset continues those games
         # The physics-to-observation kernel is pure, so torch.compile can fuse it whole (see README: speed).
         self._advance = torch.compile(self._advance_eager, dynamic=False) if compile_kernel else self._advance_eager
 
@@ -191,6 +192,9 @@ class LeaderFollowerEnv(GameStateAccess, EnvBase):
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs: Any) -> TensorDictBase:
         mask = None if tensordict is None else tensordict.get("_reset", None)
+        if mask is None and self._continue_on_reset:  # a collector built after load_game_state starts from there
+            self._continue_on_reset = False
+            return self.observe()
         if mask is None:
             mask = torch.ones(self.batch_size, dtype=torch.bool, device=self.device)
         self._reset_games(mask.reshape(self.batch_size))

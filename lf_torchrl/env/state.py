@@ -69,7 +69,9 @@ class GameStateAccess:
         }
 
     def load_game_state(self, state: dict[str, Any] | list[dict[str, Any]]) -> None:
-        """Restore `game_state()` of every block (a list, one per block; a dict for a one-block env).
+        """Restore `game_state()` of every block (a list, one per block; a dict for a one-block env). The next
+        full `reset()` continues these games instead of starting new ones, so a collector built afterwards
+        (its first act is a reset) picks up where the saved run stopped.
 
         Refuses a state of another shape, naming it.
         """
@@ -94,4 +96,5 @@ class GameStateAccess:
             except RuntimeError:  # a state of another device type (CUDA's Philox, the CPU's Mersenne twister):
                 g.manual_seed(int(s["rng"].long().sum()))  # seeded from it, deterministic but not the same stream
         self._started = [int(s["episodes_started"]) for s in states]
+        self._continue_on_reset = True
         self._curriculum_over = all(bool(s["curriculum_over"]) for s in states)

@@ -1,0 +1,85 @@
+"""The on-policy pilot's figure (issue 24): greedy captures per episode against env-steps and against wall time
+per seed, MAPPO, IPPO and MADDPG on the same axes, case 2 and case 1; its data beside it as JSON.
+
+    python scripts/ppo_pilot_figure.py [outputs/ppo_pilot] [outputs/paper]
+
+Curves are the in-training greedy evaluations (200 games, one episode each, the same games every time) of
+each run dir's metrics.csv. Wall time per seed is the process's wall time over the seeds it trained together.
+MADDPG's committed grid (`outputs/paper`, fp32, one seed a process, trained on another machine) is drawn
+dashed on the env-steps axis only: its wall times are another machine's.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+COLORS = {"mappo": "tab:blue", "ippo": "tab:orange", "maddpg": "tab:green"}
+
+
+def curve(run_dir: Path) -> dict | None:
+    """env-steps, wall seconds per seed and greedy captures per episode at each in-training evaluation."""
+    metrics, summary = run_dir / "metrics.csv", run_dir / "summary.json"
+    if not metrics.is_file():
+        return None
+    rows = [r for r in csv.DictReader(metrics.open()) if r.get("eval_captures_per_episode")]
+    if not rows:
+        return None
+    last = rows[-1]  # frames_per_s counts every seed's frames: it tells how many trained together
+    seeds = round(float(last["frames_per_s"]) * float(last["wall_s"]) / int(last["frames"]))
+    return {
+        "run": str(run_dir),
+        "seeds_together": seeds,
+        "env_steps": [int(r["frames"]) for r in rows],
+        "wall_s_per_seed": [float(r["wall_s"]) / seeds for r in rows],
+        "captures_per_episode": [float(r["eval_captures_per_episode"]) for r in rows],
+        "leader_captures_per_episode": [float(r["eval_leader_captures_per_episode"]) for r in rows],
+        "finished": summary.is_file(),
+    }
+
+
+def main(pilot: Path, grid: Path) -> None:
+    data = {}
+    for run_dir in sorted(p for p in pilot.iterdir() if p.is_dir()):
+        reward, algo, _ = run_dir.name.split("_", 2)
+        c = curve(run_dir)
+        if c is not None:
+            data.setdefault(reward, {}).setdefault(algo, []).append(c)
+    committed = {}
+    for reward in data:
+        for seed in (0, 1):
+            c = curve(grid / f"{reward}_maddpg_seed{seed}")
+            if c is not None:
+                committed.setdefault(reward, []).append(c)
+    rewards = sorted(data, key=lambda r: ("case2", "case1").index(r) if r in ("case2", "case1") else 9)
+    fig, axes = plt.subplots(len(rewards), 2, figsize=(11, 3.6 * len(rewards)), squeeze=False)
+    for row, reward in zip(axes, rewards, strict=True):
+        for algo, curves in sorted(data[reward].items()):
+            for i, c in enumerate(curves):
+                label = f"{algo} ({c['seeds_together']} seeds together)" if i == 0 else None
+                row[0].plot(c["env_steps"], c["captures_per_episode"], color=COLORS.get(algo), label=label)
+                row[1].plot(c["wall_s_per_seed"], c["captures_per_episode"], color=COLORS.get(algo), label=label)
+        for i, c in enumerate(committed.get(reward, [])):
+            label = "maddpg, committed fp32 grid (another machine)" if i == 0 else None
+            row[0].plot(c["env_steps"], c["captures_per_episode"], "--", color=COLORS["maddpg"], label=label, lw=1)
+        row[0].set(xlabel="env-steps per seed", ylabel="greedy captures / episode", title=f"{reward}: samples")
+        row[1].set(xlabel="wall time per seed (s), this machine", title=f"{reward}: wall time")
+        for ax in row:
+            ax.grid(alpha=0.3)
+        row[0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(pilot / "fig_pilot.png", dpi=110)
+    (pilot / "pilot.json").write_text(json.dumps({"pilot": data, "committed_maddpg": committed}, indent=1) + "\n")
+    print(f"{pilot / 'fig_pilot.png'}, {pilot / 'pilot.json'}", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    args = [Path(a) for a in sys.argv[1:]]
+    main(args[0] if args else Path("outputs/ppo_pilot"), args[1] if len(args) > 1 else Path("outputs/paper"))
