@@ -341,7 +341,7 @@ def _on_policy_case(cfg_overrides: list[str], args: argparse.Namespace) -> dict:
         auto_register_policy_transforms=False,
     )
     tick, collect = time.perf_counter(), []
-    for batch in collector:
+    for batch in collector:  # noqa: B007  (the last one is what the update is timed on)
         collect.append(time.perf_counter() - tick)
         tick = time.perf_counter()
     collector.shutdown()
