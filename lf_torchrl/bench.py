@@ -401,22 +401,22 @@ def on_policy_benchmark(args: argparse.Namespace) -> dict:
         seeds, t = case["seeds"], statistics.median(per_update[name])
         dtype = torch.bfloat16 if cases[name][1] == "bf16" else torch.float32
         limit = bmm_rate(ppo_shapes(layout, algo, rows, seeds), dtype, args.device)
-        batch_s = case["collect_s"] + t
-        per_seed_fps = frames * seeds / batch_s / seeds
-        base = base or per_seed_fps
+        loop_fps = frames * seeds / (case["collect_s"] + t)  # every seed's frames
+        base = base or loop_fps
         gflops = update_flops * seeds / t / 1e9
+        run_s = total_frames * seeds / loop_fps  # the process, all its seeds
         result["cases"][name] = {
             "seeds": seeds,
             "precision": cases[name][1],
             "collect_s": round(case["collect_s"], 3),
             "update_s": round(t, 3),
-            "loop_frames_per_s": round(frames * seeds / batch_s, 1),
-            "loop_frames_per_s_per_seed": round(per_seed_fps, 1),
-            "per_seed_speedup_vs_1_fp32": round(per_seed_fps / base, 2),
+            "loop_frames_per_s": round(loop_fps, 1),
+            "per_seed_speedup_vs_1_fp32": round(loop_fps / base, 2),
             "update_gflop_per_s": round(gflops, 1),
             "bmm_gflop_per_s_at_these_shapes": round(limit, 1),
             "fraction_of_bmm_rate": round(gflops / limit, 3),
-            "projected_run_s_per_seed": round(total_frames / per_seed_fps, 1),  # experiment.episodes of this config
+            "projected_run_s": round(run_s, 1),  # experiment.episodes of this config, one process
+            "projected_run_s_per_seed": round(run_s / seeds, 1),
             "update_s_windows": [round(v, 3) for v in per_update[name]],
         }
     return result

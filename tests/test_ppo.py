@@ -1,6 +1,7 @@
 """MAPPO and IPPO (lf_torchrl/algorithms/ppo.py): GAE's done handling by hand, what each critic and each
 group's loss sees, seeds together as alone, bit-identical resume, refused values, a non-finite stop."""
 
+import json
 import math
 from pathlib import Path
 
@@ -208,3 +209,34 @@ def test_a_mappo_team_ships_as_a_policy_file_and_evaluates_the_same(tmp_path: Pa
     from_file = evaluate_run(path, episodes=20, record=0)
     assert from_file["trained"] == from_run["trained"]
     assert from_run["trained"] != from_run["untrained"]
+
+
+def test_lf_bench_times_the_on_policy_loop(tmp_path: Path) -> None:
+    from lf_torchrl import bench
+    from runs import TINY_PPO
+
+    overrides = [o for o in TINY_PPO if not o.startswith(("logger", "experiment.eval", "experiment.checkpoint"))]
+    out = tmp_path / "bench.json"
+    bench.main(
+        [
+            "train",
+            "--seeds",
+            "2",
+            "--windows",
+            "1",
+            "--batches",
+            "1",
+            "--threads",
+            "1",
+            "--out",
+            str(out),
+            "algo=mappo",
+            *overrides,
+        ]
+    )
+    result = json.loads(out.read_text())
+    assert list(result["cases"]) == ["1_fp32", "2_fp32", "2_bf16"]
+    for case in result["cases"].values():
+        assert case["update_s"] > 0 and 0 < case["fraction_of_bmm_rate"]
+        assert case["projected_run_s_per_seed"] == pytest.approx(case["projected_run_s"] / case["seeds"], abs=0.1)
+    assert result["machine"]["cpu_model"]
