@@ -237,6 +237,6 @@ def test_lf_bench_times_the_on_policy_loop(tmp_path: Path) -> None:
     result = json.loads(out.read_text())
     assert list(result["cases"]) == ["1_fp32", "2_fp32", "2_bf16"]
     for case in result["cases"].values():
-        assert case["update_s"] > 0 and 0 < case["fraction_of_bmm_rate"]
+        assert case["update_s"] > 0 and case["fraction_of_bmm_rate"] > 0
         assert case["projected_run_s_per_seed"] == pytest.approx(case["projected_run_s"] / case["seeds"], abs=0.1)
     assert result["machine"]["cpu_model"]
