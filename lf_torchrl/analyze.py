@@ -29,11 +29,11 @@ from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from lf_torchrl.captures import RandomPolicy
-from lf_torchrl.cli import user_errors
+from lf_torchrl.cli import parse_args, user_errors
 from lf_torchrl.env import prey as prey_rules
 from lf_torchrl.env.leader_follower import N_COMMANDS, LeaderFollowerEnv
 from lf_torchrl.evaluate import EVAL_SEED, finished_runs
-from lf_torchrl.policies import load_trained, output_path, split_overrides
+from lf_torchrl.policies import load_trained, output_path
 
 INTERVENTIONS = ("kept", "free", "random", "shuffled")
 GRID_CELLS = 26  # the occupancy grid over [-1.3, 1.3]^2: cells of 0.1 x 0.1
@@ -246,21 +246,31 @@ def analyze_run(run_dir: Path, games: int = 1000, seed: int = EVAL_SEED, overrid
     return result
 
 
+@dataclass
+class AnalyzeArgs:
+    """lf-analyze's arguments (and `env.<key>=<value>`: the same team in another game)."""
+
+    run: str | None = None  # a run dir or a policy file
+    sweep: str | None = None  # every finished run under it
+    games: int = 1000
+
+
 @user_errors("lf-analyze")
 def main(argv: list[str] | None = None) -> None:
     """`lf-analyze run=<dir or policy file> | sweep=<dir> [games=1000] [env.<key>=<value> ...]`."""
-    args = dict(a.split("=", 1) for a in (sys.argv[1:] if argv is None else argv) if "=" in a)
-    overrides = split_overrides(args, "lf-analyze")
-    if set(args) - {"run", "sweep", "games"} or not ({"run", "sweep"} & set(args)) or (overrides and "run" not in args):
+    a, overrides = parse_args(argv, AnalyzeArgs, "lf-analyze", free=("env.",))
+    if overrides:
+        print(f"[lf-analyze] in another game: {' '.join(f'{k}={v}' for k, v in overrides.items())}", file=sys.stderr)
+    if (a.run is None) == (a.sweep is None) or (overrides and a.run is None):
         raise ValueError(
             "usage: lf-analyze run=<run dir or policy file> | sweep=<sweep dir> [games=N] "
-            f"[env.<key>=<value> with run=]; got {args}"
+            f"[env.<key>=<value> with run=]; got {' '.join(sys.argv[1:] if argv is None else argv)}"
         )
-    runs = [Path(args["run"])] if "run" in args else finished_runs(Path(args["sweep"]), "lf-analyze")
+    runs = [Path(a.run)] if a.run is not None else finished_runs(Path(a.sweep), "lf-analyze")
     if not runs:
-        raise FileNotFoundError(f"sweep={args['sweep']}: no finished run (summary.json and checkpoint.pt) under it")
+        raise FileNotFoundError(f"sweep={a.sweep}: no finished run (summary.json and checkpoint.pt) under it")
     for run_dir in runs:
-        res = analyze_run(run_dir, int(args.get("games", 1000)), EVAL_SEED, overrides)
+        res = analyze_run(run_dir, a.games, EVAL_SEED, overrides)
         info = res["information"]
         print(
             f"{run_dir}: {res['captures_per_episode']:.2f} captures/episode; "

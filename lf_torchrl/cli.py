@@ -110,3 +110,33 @@ def require_device(device: str) -> None:
 
     if str(device).startswith("cuda") and not torch.cuda.is_available():
         raise ValueError(f"device={device}: CUDA is not available here (torch {torch.__version__}); use device=cpu")
+
+
+def parse_args(argv: list[str] | None, schema: type, tool: str, free: tuple[str, ...] = ()) -> tuple[Any, dict]:
+    """A command's `key=value` arguments in lf-train's grammar (Hydra's override parser) and with its errors:
+    `schema` (a dataclass) types and bounds the keys, so an unknown key or a value of the wrong type is refused
+    as Hydra refuses it. Keys under a `free` prefix (`env.`) are returned apart, as given, for the command to
+    check. Returns (the typed arguments, {free key: value string})."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    argv = sys.argv[1:] if argv is None else argv
+    parser, typed, apart = OverridesParser.create(), OmegaConf.structured(schema), {}
+    for arg in argv:
+        try:
+            override = parser.parse_override(arg)
+        except HydraException as err:
+            raise ValueError(f"Error parsing override '{arg}': {' '.join(str(err).split())}") from None
+        key = override.key_or_group
+        if override.is_delete() or override.is_add() or override.is_force_add() or override.is_sweep_override():
+            raise ValueError(f"{arg}: {tool} takes plain key=value arguments")
+        if key.startswith(free):
+            apart[key] = arg.split("=", 1)[1]
+            continue
+        try:
+            OmegaConf.update(typed, key, override.value(), merge=False)
+        except OmegaConfBaseException as err:
+            raise ValueError(f"Could not override '{key}' ({' '.join(str(err).splitlines()[0].split())})") from None
+    return typed, apart

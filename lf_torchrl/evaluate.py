@@ -15,18 +15,33 @@ from __future__ import annotations
 import json
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import torch
+from omegaconf import OmegaConf
 
 from lf_torchrl import checkpoint
 from lf_torchrl.captures import RandomPolicy, capture_stats
-from lf_torchrl.cli import user_errors
+from lf_torchrl.cli import parse_args, user_errors
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 from lf_torchrl.learner import build
-from lf_torchrl.policies import export, load_trained, output_path, split_overrides
+from lf_torchrl.policies import export, load_trained, output_path
 
 EVAL_SEED = 20_190_701  # the evaluation games: the same for every run and baseline
+
+
+@dataclass
+class EvaluateArgs:
+    """lf-evaluate's arguments (and `env.<key>=<value>`: the same team in another game)."""
+
+    run: str | None = None  # a run dir or a policy file
+    sweep: str | None = None  # every finished run under it
+    episodes: int = 2000  # games of one episode each (100,000 steps)
+    seed: int = EVAL_SEED
+    video: int | None = None  # this many greedy games as a GIF
+    beside_random: bool = False  # with video: random predators in the same games beside them
+    export: str | None = None  # write the run's actors to this policy file
 
 
 def video_run(
@@ -95,33 +110,34 @@ def finished_runs(sweep: Path, tool: str) -> list[Path]:
 @user_errors("lf-evaluate")
 def main(argv: list[str] | None = None) -> None:
     """`lf-evaluate run=<dir or policy file> | sweep=<dir> [episodes=2000] [seed=...] [env.<key>=<value> ...]`;
-    `run=... video=K [beside_random=1]`; `run=<dir> export=<policy file>`."""
-    args = dict(a.split("=", 1) for a in (sys.argv[1:] if argv is None else argv) if "=" in a)
-    overrides = split_overrides(args, "lf-evaluate")
-    unknown = set(args) - {"run", "sweep", "episodes", "seed", "video", "beside_random", "export"}
-    one_run_only = ({"video", "export"} & set(args)) and "run" not in args
-    if unknown or not ({"run", "sweep"} & set(args)) or one_run_only or (overrides and "sweep" in args):
+    `run=... video=K [beside_random=true]`; `run=<dir> export=<policy file>`. lf-train's override grammar."""
+    a, overrides = parse_args(argv, EvaluateArgs, "lf-evaluate", free=("env.",))
+    default = EvaluateArgs()
+    given = {k for k, v in OmegaConf.to_container(a).items() if v != getattr(default, k)}
+    if overrides:
+        print(f"[lf-evaluate] in another game: {' '.join(f'{k}={v}' for k, v in overrides.items())}", file=sys.stderr)
+    one_run_only = bool({"video", "export"} & given) and a.run is None
+    if (a.run is None) == (a.sweep is None) or one_run_only or (overrides and a.sweep is not None):
         raise ValueError(
             "usage: lf-evaluate run=<run dir or policy file> | sweep=<sweep dir> [episodes=N] [seed=S] "
-            "[env.<key>=<value> with run=], or lf-evaluate run=... video=K [beside_random=1], or "
-            f"lf-evaluate run=<run dir> export=<policy file>; got {unknown or args}"
+            "[env.<key>=<value> with run=], or lf-evaluate run=... video=K [beside_random=true], or "
+            f"lf-evaluate run=<run dir> export=<policy file>; got {' '.join(sys.argv[1:] if argv is None else argv)}"
         )
-    if "export" in args and (overrides or set(args) - {"run", "export"}):
-        raise ValueError(f"export= writes the run's actors as they are: no other argument goes with it; got {args}")
-    if "export" in args:
-        path = export(Path(args["run"]), Path(args["export"]))
-        print(f"{path}: the actors of {args['run']}, {path.stat().st_size / 1e3:.0f} KB", file=sys.stderr)
+    if a.export is not None and (overrides or given - {"run", "export"}):
+        raise ValueError(f"export= writes the run's actors as they are: no other argument goes with it; got {given}")
+    if a.export is not None:
+        path = export(Path(a.run), Path(a.export))
+        print(f"{path}: the actors of {a.run}, {path.stat().st_size / 1e3:.0f} KB", file=sys.stderr)
         return
-    if "video" in args:
-        seed, beside = int(args.get("seed", EVAL_SEED)), args.get("beside_random") == "1"
-        path = video_run(Path(args["run"]), int(args["video"]), seed, beside, overrides)
-        print(f"{path}: {int(args['video'])} greedy episodes, {path.stat().st_size / 1e6:.2f} MB", file=sys.stderr)
+    if a.video is not None:
+        path = video_run(Path(a.run), a.video, a.seed, a.beside_random, overrides)
+        print(f"{path}: {a.video} greedy episodes, {path.stat().st_size / 1e6:.2f} MB", file=sys.stderr)
         return
-    runs = [Path(args["run"])] if "run" in args else finished_runs(Path(args["sweep"]), "lf-evaluate")
+    runs = [Path(a.run)] if a.run is not None else finished_runs(Path(a.sweep), "lf-evaluate")
     if not runs:
-        raise FileNotFoundError(f"sweep={args['sweep']}: no finished run (summary.json and checkpoint.pt) under it")
+        raise FileNotFoundError(f"sweep={a.sweep}: no finished run (summary.json and checkpoint.pt) under it")
     for run_dir in runs:
-        res = evaluate_run(run_dir, int(args.get("episodes", 2000)), int(args.get("seed", EVAL_SEED)), 4, overrides)
+        res = evaluate_run(run_dir, a.episodes, a.seed, 4, overrides)
         t, r = res["trained"], res["random"]
         print(
             f"{run_dir}: {t['captures_per_episode']:.2f} captures/episode "

@@ -15,7 +15,6 @@ team into another game; one whose observations or agents differ in shape is refu
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -118,11 +117,3 @@ def output_path(source: Path, name: str, overrides: dict[str, str] | None = None
     if is_policy_file(source):
         return source.with_name(f"{source.stem}{tag}.{name}")
     return source / f"{stem}{tag}{dot}{suffix}"
-
-
-def split_overrides(args: dict[str, str], tool: str) -> dict[str, str]:
-    """Pop the `env.*` arguments of a command line (the rest are the command's own)."""
-    overrides = {k: args.pop(k) for k in list(args) if k.startswith("env.")}
-    if overrides:
-        print(f"[{tool}] in another game: {' '.join(f'{k}={v}' for k, v in overrides.items())}", file=sys.stderr)
-    return overrides

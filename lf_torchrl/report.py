@@ -20,11 +20,12 @@ from __future__ import annotations
 
 import math
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from lf_torchrl.cli import user_errors
+from lf_torchrl.cli import parse_args, user_errors
 from lf_torchrl.figures import fig4, fig5, fig6, fig_command_meaning, fig_interventions, learning_curves
 from lf_torchrl.results import ALPHA, SETTINGS, Run, claims, intervention_table, load_runs, mean_ci, per_setting
 
@@ -167,15 +168,26 @@ def report(sweep: Path, algo: str = "maddpg") -> dict:
     return {"table": table, "claims": tested, "problems": {r.dir.name: r.problem for r in runs if r.problem}}
 
 
+@dataclass
+class ReportArgs:
+    """lf-report's arguments."""
+
+    sweep: str | None = None  # a sweep dir (or a study of readings: <reading>/<run>)
+    algo: str = "maddpg"  # the algorithm a one-reading report is of
+    paper: str | None = None  # the paper reading's sweep, where a study of readings has no paper column
+    against: str | None = None  # the same settings trained another way: per-setting differences
+
+
 @user_errors("lf-report")
 def main(argv: list[str] | None = None) -> None:
     """`lf-report sweep=<dir> [algo=maddpg]`, or over several readings `lf-report sweep=<dir> [paper=<dir>]`."""
-    args = dict(a.split("=", 1) for a in (sys.argv[1:] if argv is None else argv) if "=" in a)
-    if "sweep" not in args or set(args) - {"sweep", "algo", "paper", "against"}:
+    a, _ = parse_args(argv, ReportArgs, "lf-report")
+    if a.sweep is None:
         raise ValueError(
             "usage: lf-report sweep=<sweep dir> [algo=maddpg] [paper=<the paper reading's sweep>] [against=<sweep>]; "
-            f"got {sys.argv[1:] if argv is None else argv}"
+            f"got {' '.join(sys.argv[1:] if argv is None else argv)}"
         )
+    args = {k: a[k] for k in a if a[k] is not None}
     sweep = Path(args["sweep"])
     if "against" in args:  # the same settings trained two ways, e.g. bf16 populations against fp32 runs
         from lf_torchrl.sensitivity import compare

@@ -58,7 +58,10 @@ def test_lf_evaluate_writes_eval_json_with_baselines(trained_run: Path) -> None:
 
 def test_lf_evaluate_refuses_bad_arguments(tmp_path: Path, capsys) -> None:
     for argv, message in (
-        (["runs=x"], "usage: lf-evaluate"),
+        (["runs=x"], "Could not override 'runs' (Key 'runs' not in 'EvaluateArgs')"),  # lf-train's grammar
+        (["run=x", "episodes=abc"], "Value 'abc' of type 'str' could not be converted to Integer"),
+        (["run"], "Error parsing override 'run'"),
+        (["episodes=40"], "usage: lf-evaluate"),
         ([f"sweep={tmp_path}"], "no finished run"),
         ([f"run={tmp_path}"], "checkpoint.pt: no checkpoint there"),
     ):

@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# Issue 24's 80 runs: MAPPO and IPPO under the paper reading, case1/case2/case3/noncom x seeds 0-9, each cell
+# one 10-seed population on the on-policy protocol (experiment=ppo, fp32), into outputs/sensitivity/paper/
+# beside the IDDPG cells, then lf-evaluate and lf-analyze per seed. Trained by one commit, from a git worktree
+# of it (development goes on beside it). Resumable: rerun the same line. ~4 min of one core per seed on the
+# CPU of this session's note (lf-bench train algo=mappo experiment=ppo): ~5 h of one core for all 80.
+#   scripts/ppo_study.sh <commit> [threads] [algos]       # e.g. scripts/ppo_study.sh 556891d 1 "mappo ippo"
+set -euo pipefail
+commit=${1:?usage: scripts/ppo_study.sh <commit> [threads] [algos]}
+threads=${2:-1}
+algos=${3:-mappo ippo}
+repo=$(git rev-parse --show-toplevel)
+wt=${STUDY_WORKTREE:-$repo/../ppo-study-$commit}
+[ -d "$wt" ] || git -C "$repo" worktree add --detach "$wt" "$commit"
+out=$repo/outputs/sensitivity/paper
+for algo in $algos; do
+  for reward in case2 case1 case3 noncom; do
+    # python -m in the worktree: its code and its conf/ train, not the checkout's
+    (cd "$wt" && PYTHONPATH="$wt" python -m lf_torchrl.train reading=paper algo="$algo" reward="$reward" \
+      experiment=ppo seed=0 experiment.seeds=10 threads="$threads" resume=auto logger=none \
+      hydra.run.dir="$out/${reward}_${algo}_seed0")
+    for s in $(seq 0 9); do
+      d=$out/${reward}_${algo}_seed$s
+      [ -f "$d/eval.json" ] || (cd "$wt" && PYTHONPATH="$wt" python -m lf_torchrl.evaluate run="$d")
+      [ -f "$d/analysis.json" ] || (cd "$wt" && PYTHONPATH="$wt" python -m lf_torchrl.analyze run="$d")
+    done
+    echo "ppo_study: $algo x $reward seeds 0-9 done: commit its files (no weights)"
+  done
+done
+echo "ppo_study: all cells done; lf-report sweep=outputs/sensitivity paper=outputs/paper"
