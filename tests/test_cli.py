@@ -47,7 +47,12 @@ def test_lf_train_user_errors(tmp_path: Path, args: list[str], message: str) -> 
         (analyze.main, ["run=/nowhere"], "lf-analyze", "/nowhere/checkpoint.pt: no checkpoint there"),
         (analyze.main, ["games=3"], "lf-analyze", "usage: lf-analyze"),
         (report.main, ["sweep=/nowhere"], "lf-report", "sweep=/nowhere: no run dir"),
-        (report.main, ["sweep=x", "bogus=1"], "lf-report", "Could not override 'bogus' (Key 'bogus' not in 'ReportArgs')"),
+        (
+            report.main,
+            ["sweep=x", "bogus=1"],
+            "lf-report",
+            "Could not override 'bogus' (Key 'bogus' not in 'ReportArgs')",
+        ),
         (analyze.main, ["run=x", "games=many"], "lf-analyze", "Value 'many' of type 'str' could not be converted"),
         (bench.main, ["train", "algo.precision=fp8"], "lf-bench", "algo.precision='fp8' is not allowed"),
         (bench.main, ["train", "bogus=1"], "lf-bench", "Could not override 'bogus'"),
