@@ -5,7 +5,7 @@ from pathlib import Path
 
 from hydra import compose, initialize_config_dir
 
-from lf_torchrl.config import CONF_DIR
+from lf_torchrl.config import CONF_DIR, register_configs
 
 # Smaller still than experiment=smoke: 8 batches of 4 games x 25 steps, updates from the third batch.
 TINY_BUDGET = [
@@ -26,6 +26,7 @@ def tiny_cfg(*overrides: str):
     """The real config, composed through Hydra, with TINY's budget and `overrides` (MADDPG unless `algo=`
     names an on-policy algorithm, which gets TINY_PPO's)."""
     on_policy = any(o in ("algo=mappo", "algo=ippo") for o in overrides)
+    register_configs()  # the schemas the YAML files extend (lf_torchrl.train registers them on import)
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         return compose(config_name="config", overrides=[*(TINY_PPO if on_policy else TINY), *overrides])
 

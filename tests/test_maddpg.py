@@ -203,14 +203,14 @@ def test_algo_name_picks_the_class_and_a_contradicting_flag_is_refused() -> None
     from runs import tiny_cfg
 
     env = LeaderFollowerEnv(num_envs=2, seed=0)
-    assert sorted(ALGORITHMS) == ["iddpg", "maddpg"]
+    assert sorted(ALGORITHMS) == ["iddpg", "ippo", "maddpg", "mappo"]
     assert type(make_algorithm(tiny_cfg("algo=iddpg").algo, env, [0])).__name__ == "IDDPG"
     assert not make_algorithm(tiny_cfg("algo=iddpg").algo, env, [0]).loss.centralised
     with pytest.raises(ValueError, match=r"algo\.centralised=False contradicts algo\.name=maddpg"):
         make_algorithm(tiny_cfg("algo.centralised=false").algo, env, [0])
     bad = tiny_cfg()
     bad.algo.name = "mappo9"
-    with pytest.raises(ValueError, match=r"algo\.name='mappo9' is not allowed: one of \('maddpg', 'iddpg'\)"):
+    with pytest.raises(ValueError, match=r"algo\.name='mappo9' is not allowed: one of \('maddpg', 'iddpg', 'mappo', 'ippo'\)"):
         make_algorithm(bad.algo, env, [0])
 
 
