@@ -21,29 +21,20 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import torch
-import torch.nn.functional as F
 from omegaconf import DictConfig
 from tensordict import TensorDict, TensorDictBase
-from tensordict.nn import (
-    CompositeDistribution,
-    ProbabilisticTensorDictModule,
-    TensorDictModuleBase,
-    set_composite_lp_aggregate,
-)
-from tensordict.nn.utils import biased_softplus
-from torch import nn
+from tensordict.nn import set_composite_lp_aggregate
 from torchrl.envs.transforms import DoneTransform
-from torchrl.envs.utils import ExplorationType, exploration_type
-from torchrl.modules import OneHotCategorical, TanhNormal
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
-from lf_torchrl.agents.models import FORCE, AgentEnsemble, JointLayout, agent_slots, draw, joint_obs, padded_obs
+from lf_torchrl.agents.models import AgentEnsemble, JointLayout
+from lf_torchrl.agents.ppo import GROUPS, Params, PPOPolicy, Values, action_keys, heads, log_prob_key, log_probs
 from lf_torchrl.algorithms.base import Algorithm, LearningError, register
 from lf_torchrl.algorithms.stacking import member, member_optimizer, stack_members, stack_optimizers
-from lf_torchrl.env.leader_follower import N_COMMANDS, LeaderFollowerEnv
+from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 
-GROUPS = ("leader", "followers")
+__all__ = ["GROUPS", "IPPO", "MAPPO", "PPOConfig", "Values", "log_probs"]
 PRECISIONS = ("fp32", "bf16")
 
 
@@ -90,141 +81,6 @@ def check(cfg: DictConfig) -> None:
             raise ValueError(f"algo.{key}={cfg[key]!r} is not allowed (algo={cfg.name})")
     if cfg.precision not in PRECISIONS:
         raise ValueError(f"algo.precision={cfg.precision!r} is not allowed: one of {PRECISIONS}")
-
-
-class Params(nn.Module):
-    """Every agent's distribution parameters from its observation, all seeds in one ensemble pass: writes
-    ("params", group, "action", "loc" | "scale") and ("params", "leader", "command", "logits")."""
-
-    def __init__(self, layout: JointLayout, cfg: DictConfig, members: int, generators: list) -> None:
-        super().__init__()
-        self.layout, self.members = layout, members
-        self.commands = layout.act_dims[0] > FORCE
-        out = 2 * FORCE + (N_COMMANDS if self.commands else 0)  # loc, scale, command logits (leader only)
-        slots = agent_slots(layout.n_agents, cfg.share_follower_params)
-        self.net = AgentEnsemble(slots, layout.max_obs, out, tuple(cfg.hidden), members, generators)
-        self.scale = biased_softplus(1.0)  # TorchRL's NormalParamExtractor mapping: scale 1 at 0, above 0.01
-
-    def forward(self, td: TensorDictBase) -> TensorDictBase:
-        M, A = self.members, self.layout.n_agents
-        raw = self.net(padded_obs(td, self.layout, M))  # [M * A, N, out]
-        raw = raw.float().unflatten(0, (M, A)).transpose(1, 2).reshape(*td.batch_size, A, -1)  # [.., A, out]
-        loc, scale = raw[..., :FORCE], self.scale(raw[..., FORCE : 2 * FORCE])
-        params = {
-            "leader": {"action": {"loc": loc[..., :1, :], "scale": scale[..., :1, :]}},
-            "followers": {"action": {"loc": loc[..., 1:, :], "scale": scale[..., 1:, :]}},
-        }
-        if self.commands:
-            params["leader"]["command"] = {"logits": raw[..., :1, 2 * FORCE :]}
-        td.set("params", TensorDict(params, td.batch_size))
-        return td
-
-
-def heads(commands: bool) -> dict[str, ProbabilisticTensorDictModule]:
-    """Each group's distribution over its actions, from the parameters `Params` wrote."""
-    leader = {("leader", "action"): TanhNormal}
-    if commands:
-        leader[("leader", "command")] = OneHotCategorical
-    return {
-        "leader": ProbabilisticTensorDictModule(
-            in_keys=["params"],
-            out_keys=list(leader),
-            distribution_class=CompositeDistribution,
-            distribution_kwargs={"distribution_map": leader},
-            return_log_prob=True,
-        ),
-        "followers": ProbabilisticTensorDictModule(
-            in_keys={
-                "loc": ("params", "followers", "action", "loc"),
-                "scale": ("params", "followers", "action", "scale"),
-            },
-            out_keys=[("followers", "action")],
-            distribution_class=TanhNormal,
-            return_log_prob=True,
-        ),
-    }
-
-
-class Values(nn.Module):
-    """Every agent's V, all seeds in one ensemble pass: [.., A, 1] from the joint (MAPPO) or own (IPPO) view."""
-
-    def __init__(self, layout: JointLayout, cfg: DictConfig, members: int, generators: list) -> None:
-        super().__init__()
-        self.layout, self.members, self.centralised = layout, members, cfg.centralised
-        in_dim = layout.joint_obs if cfg.centralised else layout.max_obs
-        slots = agent_slots(layout.n_agents, cfg.share_follower_params)
-        self.net = AgentEnsemble(slots, in_dim, 1, tuple(cfg.hidden), members, generators)
-
-    def forward(self, td: TensorDictBase) -> torch.Tensor:
-        """`td` [M, N] -> V [M, N, A, 1]."""
-        M, A = self.members, self.layout.n_agents
-        if self.centralised:  # every agent's first layer reads the same joint observation: one bmm a seed
-            w, b = self.net.layer(0)  # [M * A, J, H], [M * A, 1, H]
-            J, H = w.shape[1:]
-            w = w.unflatten(0, (M, A)).transpose(1, 2).reshape(M, J, A * H)
-            x = torch.bmm(joint_obs(td).reshape(M, -1, J), w).unflatten(-1, (A, H)).transpose(1, 2).flatten(0, 1)
-            v = self.net(x + b, start=1)
-        else:
-            v = self.net(padded_obs(td, self.layout, M))
-        return v.unflatten(0, (M, A)).transpose(1, 2)
-
-
-def action_keys(head: ProbabilisticTensorDictModule) -> list[tuple[str, str]]:
-    """The actions a head draws (its out_keys less their log-probs)."""
-    return [k for k in head.out_keys if not k[-1].endswith("_log_prob")]
-
-
-def log_prob_key(action: tuple[str, str]) -> tuple[str, str]:
-    return (*action[:-1], action[-1] + "_log_prob")
-
-
-def log_probs(head: ProbabilisticTensorDictModule, td: TensorDictBase) -> TensorDictBase:
-    """Per-head log-probs of the actions in `td` (("leader", "command_log_prob"), ...)."""
-    keys = action_keys(head)
-    with set_composite_lp_aggregate(False):
-        dist = head.get_dist(td)
-        if isinstance(dist, CompositeDistribution):
-            return dist.log_prob(td.select(*keys))
-        return TensorDict({log_prob_key(keys[0]): dist.log_prob(td.get(keys[0]))}, td.batch_size)
-
-
-class PPOPolicy(TensorDictModuleBase):
-    """The predators' joint stochastic policy for collectors and evaluation: samples under TorchRL's RANDOM
-    exploration type (each seed's block of games from its own generator) and writes the log-probs; plays the
-    distributions' deterministic samples (tanh of the mean force, the most likely command) under DETERMINISTIC."""
-
-    def __init__(self, params: Params, heads: dict, generators: list[torch.Generator]) -> None:
-        super().__init__()
-        self.params, self.heads, self.generators = params, heads, generators
-        self.in_keys = [("leader", "observation"), ("followers", "observation")]
-        self.out_keys = [k for h in heads.values() for k in h.out_keys]  # actions and their log-probs
-
-    def forward(self, td: TensorDictBase) -> TensorDictBase:
-        self.params(td)
-        greedy = exploration_type() in (ExplorationType.DETERMINISTIC, ExplorationType.MODE)
-        M = self.params.members
-        for group, head in self.heads.items():
-            if greedy:
-                with set_composite_lp_aggregate(False):
-                    sample = head.get_dist(td).deterministic_sample
-                keys = action_keys(head)
-                sample = sample if isinstance(sample, TensorDictBase) else TensorDict({keys[0]: sample})
-                dtype = td.get(("leader", "observation")).dtype  # the env's (the command's mode is an integer one-hot)
-                for key in keys:
-                    td.set(key, sample.get(key).to(dtype))
-                continue
-            p = td.get(("params", group, "action"))
-            per_seed = lambda t: (M, t.shape[0] // M, *t.shape[1:])  # noqa: E731  (the env's games: M blocks)
-            eps = draw(torch.randn, per_seed(p["loc"]), self.generators, p["loc"]).view_as(p["loc"])
-            td.set((group, "action"), torch.tanh(p["loc"] + p["scale"] * eps))
-            if ("params", group, "command") in td.keys(True):
-                logits = td.get(("params", group, "command", "logits"))
-                u = draw(torch.rand, per_seed(logits), self.generators, logits).view_as(logits)
-                gumbel = -u.clamp_min(torch.finfo(u.dtype).tiny).log().neg().log()
-                td.set((group, "command"), F.one_hot((logits + gumbel).argmax(-1), N_COMMANDS).to(logits.dtype))
-            td.update(log_probs(head, td))
-        td.exclude("params", inplace=True)
-        return td
 
 
 @register
