@@ -104,6 +104,170 @@ def finish_command(run_dir: Path, seeds: int) -> str:
     return shlex.join(["lf-train", *given, "resume=auto", f"hydra.run.dir={run_dir}"])
 
 
+class Experiment:
+    """Everything of a run but the algorithm: the env and collector, the seeds' buffers, metrics, loggers,
+    evaluation, checkpoints and provenance, for `seeds` trained together, seed i into `run_dirs[i]`.
+    Resume happens here and only here: `resume_from` (the seeds' checkpoints) restores every part."""
+
+    def __init__(self, cfg: DictConfig, run_dirs: list[Path], seeds: list[int], resume_from: list[dict] | None):
+        resolve_defaults(cfg)
+        if cfg.algo.precision not in PRECISIONS:
+            raise ValueError(f"algo.precision={cfg.algo.precision!r} is not allowed: one of {PRECISIONS}")
+        self.cfg, self.run_dirs, self.seeds, M = cfg, run_dirs, seeds, len(seeds)
+        for run_dir in run_dirs:
+            run_dir.mkdir(parents=True, exist_ok=True)
+        self.loggers = [torchrl_logger(cfg, d) for d in run_dirs]  # first: a bad logger setting fails before work
+        pop_cfg = cfg.copy()
+        pop_cfg.experiment.seeds = M
+        need = check_memory(pop_cfg)
+        if M > 1:
+            buffers = f": replay buffers {need / 2**30:.1f} GiB" if need else ""  # on-policy keeps none
+            print(f"[lf-train] seeds {seeds} in one process{buffers}", file=sys.stderr)
+        warn_if_bf16_is_emulated(algo_precision=cfg.algo.precision, device=cfg.device)
+        self.cores = FreeCores() if cfg.threads == 0 else None  # threads: 0 follows the cores others leave free
+        if self.cores is not None:
+            time.sleep(0.1)  # a first look at what the other processes use (10 ticks of 10 ms on 2 cores)
+            torch.set_num_threads(self.cores.threads())
+        self.parts = parts = build(cfg, seeds)
+        self.ckpt_paths = [d / checkpoint.CHECKPOINT for d in run_dirs]
+        self.progress, rows = Progress(), [[] for _ in seeds]
+        if resume_from is not None:
+            self.progress, rows = checkpoint.restore(self.ckpt_paths, resume_from, cfg, parts)
+        for run_dir, seed in zip(run_dirs, seeds, strict=True):  # only once the run is accepted
+            (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(seed_config(cfg, seed), resolve=True))
+        self.max_steps = parts.env.cfg.max_steps
+        # Each stretch of training (a process, until a stop) records what trained it; a resumed run keeps all.
+        here = {**provenance(cfg.algo.precision, seeds, cfg.device), "from_episode": self.episodes}
+        self.stretches = [*earlier_stretches(resume_from), here]
+        exp = cfg.experiment
+        total_frames = exp.episodes * self.max_steps
+        self.frames_per_batch = exp.num_envs * exp.steps_per_batch
+        if total_frames % self.frames_per_batch:
+            raise ValueError(
+                f"experiment.episodes * env.max_steps = {total_frames} frames is not a whole number of batches of "
+                f"experiment.num_envs * experiment.steps_per_batch = {self.frames_per_batch}"
+            )
+        if resume_from is not None:  # the collector's first reset then continues the saved games
+            parts.env.load_game_state([p["env"] for p in resume_from])
+        self.collector = Collector(
+            parts.env,
+            parts.algorithm.policy,
+            frames_per_batch=self.frames_per_batch * M,
+            total_frames=(total_frames - self.progress.frames) * M,
+            device=cfg.device,
+            track_traj_ids=False,
+            auto_register_policy_transforms=False,
+        )
+        if resume_from is not None:
+            checkpoint.set_rng_state(resume_from[0]["rng"])
+            # after the collector's trial call of the policy, which draws from them
+            for gen, payload, d in zip(parts.algorithm.generators, resume_from, run_dirs, strict=True):
+                checkpoint.set_generator_state(gen, payload["rng"]["learner"], f"{d}: learner")
+        self.metrics = [MetricsCSV(d / "metrics.csv", r) for d, r in zip(run_dirs, rows, strict=True)]
+        self.start = time.perf_counter() - self.progress.wall_s
+
+    @property
+    def episodes(self) -> int:
+        return self.progress.frames // self.max_steps
+
+    def follow_free_cores(self) -> None:
+        if self.cores is not None and (n := self.cores.threads()) != torch.get_num_threads():
+            torch.set_num_threads(n)
+
+    def save(self) -> None:
+        """One checkpoint per seed, all written before any replaces its previous one."""
+        rows = [m.rows for m in self.metrics]
+        checkpoint.save_checkpoints(self.ckpt_paths, self.cfg, self.parts, self.progress, rows, self.stretches)
+
+    def record(self, batch: TensorDictBase, losses: TensorDictBase | None, before: int) -> list[dict]:
+        """Each seed's metrics.csv row of this batch (its greedy evaluation when one is due), logged too."""
+        exp, M, progress = self.cfg.experiment, len(self.seeds), self.progress
+        captured = batch["next", "leader", "captured"].reshape(M, -1).sum(1) + batch[
+            "next", "followers", "captured"
+        ].reshape(M, -1).sum(1)
+        progress.wall_s = time.perf_counter() - self.start
+        common = {
+            "batch": progress.batches,
+            "episodes": self.episodes,
+            "frames": progress.frames,
+            "updates": progress.updates,
+            "wall_s": round(progress.wall_s, 3),
+            "frames_per_s": round(progress.frames * M / max(progress.wall_s, 1e-9), 1),
+            "in_curriculum": self.episodes <= self.cfg.curriculum.episodes,
+        }
+        games = self.frames_per_batch / self.max_steps
+        per_seed = [{**common, "train_captures_per_episode": c / games} for c in captured.tolist()]
+        if losses is not None:
+            for key, values in self.parts.algorithm.scalars(losses).items():
+                for row, v in zip(per_seed, values, strict=True):
+                    row[key] = v
+        every, policy, env = exp.eval_every_episodes, self.parts.algorithm.policy, self.parts.eval_env
+        if every and (self.episodes // every > before // every or self.episodes >= exp.episodes):
+            for row, stats in zip(per_seed, block_capture_stats(policy, env, TRAIN_EVAL_SEED), strict=True):
+                row.update({f"eval_{k}": stats[k] for k in EVAL_COLUMNS})
+            log_eval_videos(self.cfg, self.loggers, policy, env, TRAIN_EVAL_SEED, progress.frames)
+        for metrics, logger, row in zip(self.metrics, self.loggers, per_seed, strict=True):
+            metrics.append(row)
+            if logger is not None:
+                for key, value in row.items():
+                    logger.log_scalar(key, float(value), step=progress.frames)
+        return per_seed
+
+    def summaries(self, timers: dict[str, float]) -> list[dict]:
+        """Each seed's summary.json, after its final greedy evaluation."""
+        cfg, progress = self.cfg, self.progress
+        finals = block_capture_stats(self.parts.algorithm.policy, self.parts.eval_env, TRAIN_EVAL_SEED, episodes=1)
+        summaries = []
+        for run_dir, seed, final in zip(self.run_dirs, self.seeds, finals, strict=True):
+            summary = {
+                "episodes": self.episodes,
+                "frames": progress.frames,
+                "updates": progress.updates,
+                "wall_s": round(progress.wall_s, 2),
+                "time_split_s_this_process": {k: round(v, 2) for k, v in timers.items()},
+                "final_eval": final,
+                "reward": cfg.reward.name,
+                "algo": cfg.algo.name,
+                "precision": cfg.algo.precision,
+                "seed": seed,
+                "trained_with_seeds": self.seeds,  # wall_s is the whole population's
+                "provenance": summary_provenance(self.stretches),
+            }
+            (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+            summaries.append(summary)
+        return summaries
+
+
+class ProgressLine:
+    """A bar on a terminal; under a launcher or with stderr redirected, a plain line every 5% of the run."""
+
+    def __init__(self, xp: Experiment) -> None:
+        self.xp, self.tty = xp, sys.stderr.isatty()
+        total = xp.cfg.experiment.episodes
+        self.bar = tqdm(total=total, initial=xp.episodes, unit="ep", file=sys.stderr, disable=not self.tty)
+        self.line_every = max(total // 20, 1)
+
+    def show(self, per_seed: list[dict], before: int) -> None:
+        xp, episodes, total = self.xp, self.xp.episodes, self.xp.cfg.experiment.episodes
+        cap_ep, fps = statistics.fmean(r["train_captures_per_episode"] for r in per_seed), per_seed[0]["frames_per_s"]
+        self.bar.update(episodes - before)
+        lq = per_seed[0].get("loss_critic", float("nan"))
+        self.bar.set_postfix(cap_ep=f"{cap_ep:.2f}", Lq=f"{lq:.3f}", fps=f"{fps:.0f}", refresh=False)
+        if not self.tty and (episodes // self.line_every > before // self.line_every or episodes >= total):
+            evaluated = [r["eval_captures_per_episode"] for r in per_seed if "eval_captures_per_episode" in r]
+            M = len(xp.seeds)
+            print(
+                f"[lf-train] {xp.run_dirs[0].name}{f' (+{M - 1} seeds)' if M > 1 else ''}: episode {episodes:,}/"
+                f"{total:,}, {xp.progress.wall_s:.0f} s, {fps:.0f} frames/s, training captures/episode {cap_ep:.2f}"
+                + (f", greedy {statistics.fmean(evaluated):.2f}" if evaluated else ""),
+                file=sys.stderr,
+                flush=True,
+            )
+
+    def close(self) -> None:
+        self.bar.close()
+
+
 def train(
     cfg: DictConfig,
     run_dirs: list[Path],
@@ -113,144 +277,38 @@ def train(
 ) -> list[dict] | None:
     """Train (or continue) `seeds` together, seed i into `run_dirs[i]`; their summaries, or None if stopped early.
     `finish` is the command that finishes the run, printed when a signal stops it."""
-    resolve_defaults(cfg)
-    if cfg.algo.precision not in PRECISIONS:
-        raise ValueError(f"algo.precision={cfg.algo.precision!r} is not allowed: one of {PRECISIONS}")
-    for run_dir in run_dirs:
-        run_dir.mkdir(parents=True, exist_ok=True)
-    loggers = [torchrl_logger(cfg, d) for d in run_dirs]  # first: a bad logger setting fails before any work
-    pop_cfg = cfg.copy()
-    pop_cfg.experiment.seeds = len(seeds)
-    need = check_memory(pop_cfg)
-    if len(seeds) > 1:
-        buffers = f": replay buffers {need / 2**30:.1f} GiB" if need else ""  # on-policy keeps none
-        print(f"[lf-train] seeds {seeds} in one process{buffers}", file=sys.stderr)
-    warn_if_bf16_is_emulated(algo_precision=cfg.algo.precision, device=cfg.device)
-    cores = FreeCores() if cfg.threads == 0 else None  # threads: 0 follows the cores others leave free
-    if cores is not None:
-        time.sleep(0.1)  # a first look at what the other processes use (10 ticks of 10 ms on 2 cores)
-        torch.set_num_threads(cores.threads())
-    parts = build(cfg, seeds)
-    exp, algo, M = cfg.experiment, cfg.algo, len(seeds)
-    ckpt_paths = [d / checkpoint.CHECKPOINT for d in run_dirs]
-    progress, rows = Progress(), [[] for _ in seeds]
-    if resume_from is not None:
-        progress, rows = checkpoint.restore(ckpt_paths, resume_from, cfg, parts)
-    for run_dir, seed in zip(run_dirs, seeds, strict=True):  # only once the run is accepted
-        (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(seed_config(cfg, seed), resolve=True))
-    max_steps = parts.env.cfg.max_steps
-    # Each stretch of training (a process, until a stop) records what trained it; a resumed run keeps them all.
-    here = {**provenance(algo.precision, seeds, cfg.device), "from_episode": progress.frames // max_steps}
-    stretches = [*earlier_stretches(resume_from), here]
-    total_frames = exp.episodes * max_steps
-    frames_per_batch = exp.num_envs * exp.steps_per_batch
-    if total_frames % frames_per_batch:
-        raise ValueError(
-            f"experiment.episodes * env.max_steps = {total_frames} frames is not a whole number of batches of "
-            f"experiment.num_envs * experiment.steps_per_batch = {frames_per_batch}"
-        )
-    if resume_from is not None:  # the collector's first reset then continues the saved games
-        parts.env.load_game_state([p["env"] for p in resume_from])
-    collector = Collector(
-        parts.env,
-        parts.algorithm.policy,
-        frames_per_batch=frames_per_batch * M,
-        total_frames=(total_frames - progress.frames) * M,
-        device=cfg.device,
-        track_traj_ids=False,
-        auto_register_policy_transforms=False,
-    )
-    if resume_from is not None:
-        checkpoint.set_rng_state(resume_from[0]["rng"])
-        # after the collector's trial call of the policy, which draws from them
-        for gen, payload, d in zip(parts.algorithm.generators, resume_from, run_dirs, strict=True):
-            checkpoint.set_generator_state(gen, payload["rng"]["learner"], f"{d}: learner")
-    metrics = [MetricsCSV(d / "metrics.csv", r) for d, r in zip(run_dirs, rows, strict=True)]
-
-    eval_every, ckpt_every = exp.eval_every_episodes, max(exp.checkpoint_every_episodes, 1)
-    # A bar on a terminal; under a launcher or with stderr redirected, a plain line every 5% of the run.
-    tty = sys.stderr.isatty()
-    bar = tqdm(total=exp.episodes, initial=progress.frames // max_steps, unit="ep", file=sys.stderr, disable=not tty)
-    line_every = max(exp.episodes // 20, 1)
-    start = time.perf_counter() - progress.wall_s
+    xp = Experiment(cfg, run_dirs, seeds, resume_from)
+    exp, progress = cfg.experiment, xp.progress
+    ckpt_every = max(exp.checkpoint_every_episodes, 1)
+    bar = ProgressLine(xp)
     timers = {"collect": 0.0, "update": 0.0}
     tick = time.perf_counter()
     with Preemption() as preempted:
-        for batches_here, batch in enumerate(collector, start=1):
+        for batches_here, batch in enumerate(xp.collector, start=1):
             timers["collect"] += time.perf_counter() - tick
-            if cores is not None and (n := cores.threads()) != torch.get_num_threads():
-                torch.set_num_threads(n)
-            before = progress.frames // max_steps
-            progress.frames += frames_per_batch
+            xp.follow_free_cores()
+            before = xp.episodes
+            progress.frames += xp.frames_per_batch
             progress.batches += 1
-            episodes = progress.frames // max_steps
 
             tick = time.perf_counter()
             try:
-                losses = learn(parts, batch, progress, algo)
+                losses = learn(xp.parts, batch, progress, cfg.algo)
             except LearningError as err:  # the state before the failing step is kept, then the run stops
-                checkpoint.save_checkpoints(ckpt_paths, cfg, parts, progress, [m.rows for m in metrics], stretches)
-                collector.shutdown()
+                xp.save()
+                xp.collector.shutdown()
                 raise LearningError(f"{err} (batch {progress.batches}); checkpointed in {run_dirs[0]}") from None
             timers["update"] += time.perf_counter() - tick
 
-            captured = batch["next", "leader", "captured"].reshape(M, -1).sum(1) + batch[
-                "next", "followers", "captured"
-            ].reshape(M, -1).sum(1)
-            progress.wall_s = time.perf_counter() - start
-            common = {
-                "batch": progress.batches,
-                "episodes": episodes,
-                "frames": progress.frames,
-                "updates": progress.updates,
-                "wall_s": round(progress.wall_s, 3),
-                "frames_per_s": round(progress.frames * M / max(progress.wall_s, 1e-9), 1),
-                "in_curriculum": episodes <= cfg.curriculum.episodes,
-            }
-            per_seed = [
-                {**common, "train_captures_per_episode": c / (frames_per_batch / max_steps)} for c in captured.tolist()
-            ]
-            if losses is not None:
-                for key, values in parts.algorithm.scalars(losses).items():
-                    for row, v in zip(per_seed, values, strict=True):
-                        row[key] = v
-            if eval_every and (episodes // eval_every > before // eval_every or episodes >= exp.episodes):
-                for row, stats in zip(
-                    per_seed, block_capture_stats(parts.algorithm.policy, parts.eval_env, TRAIN_EVAL_SEED), strict=True
-                ):
-                    row.update({f"eval_{k}": stats[k] for k in EVAL_COLUMNS})
-                log_eval_videos(cfg, loggers, parts.algorithm.policy, parts.eval_env, TRAIN_EVAL_SEED, progress.frames)
-            for m, row in enumerate(per_seed):
-                metrics[m].append(row)
-                if loggers[m] is not None:
-                    for key, value in row.items():
-                        loggers[m].log_scalar(key, float(value), step=progress.frames)
-            cap_ep = statistics.fmean(r["train_captures_per_episode"] for r in per_seed)
-            bar.update(episodes - before)
-            bar.set_postfix(
-                cap_ep=f"{cap_ep:.2f}",
-                Lq=f"{per_seed[0].get('loss_critic', float('nan')):.3f}",
-                fps=f"{common['frames_per_s']:.0f}",
-                refresh=False,
-            )
-            if not tty and (episodes // line_every > before // line_every or episodes >= exp.episodes):
-                evaluated = [r["eval_captures_per_episode"] for r in per_seed if "eval_captures_per_episode" in r]
-                print(
-                    f"[lf-train] {run_dirs[0].name}{f' (+{M - 1} seeds)' if M > 1 else ''}: episode {episodes:,}/"
-                    f"{exp.episodes:,}, {progress.wall_s:.0f} s, {common['frames_per_s']:.0f} frames/s, "
-                    f"training captures/episode {cap_ep:.2f}"
-                    + (f", greedy {statistics.fmean(evaluated):.2f}" if evaluated else ""),
-                    file=sys.stderr,
-                    flush=True,
-                )
-
+            bar.show(xp.record(batch, losses, before), before)
+            episodes = xp.episodes
             stopping = exp.stop_after_batches and batches_here >= exp.stop_after_batches and episodes < exp.episodes
             stopping = stopping or (preempted.signal is not None and episodes < exp.episodes)
             if episodes // ckpt_every > before // ckpt_every or episodes >= exp.episodes or stopping:
-                checkpoint.save_checkpoints(ckpt_paths, cfg, parts, progress, [m.rows for m in metrics], stretches)
+                xp.save()
             if stopping:
                 bar.close()
-                collector.shutdown()
+                xp.collector.shutdown()
                 if preempted.signal is not None:
                     print(
                         f"[lf-train] {signal.Signals(preempted.signal).name}: checkpointed at episode {episodes:,} "
@@ -262,28 +320,8 @@ def train(
                 return None
             tick = time.perf_counter()
     bar.close()
-    collector.shutdown()
-
-    finals = block_capture_stats(parts.algorithm.policy, parts.eval_env, TRAIN_EVAL_SEED, episodes=1)
-    summaries = []
-    for run_dir, seed, final in zip(run_dirs, seeds, finals, strict=True):
-        summary = {
-            "episodes": progress.frames // max_steps,
-            "frames": progress.frames,
-            "updates": progress.updates,
-            "wall_s": round(progress.wall_s, 2),
-            "time_split_s_this_process": {k: round(v, 2) for k, v in timers.items()},
-            "final_eval": final,
-            "reward": cfg.reward.name,
-            "algo": cfg.algo.name,
-            "precision": cfg.algo.precision,
-            "seed": seed,
-            "trained_with_seeds": seeds,  # wall_s is the whole population's
-            "provenance": summary_provenance(stretches),
-        }
-        (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-        summaries.append(summary)
-    return summaries
+    xp.collector.shutdown()
+    return xp.summaries(timers)
 
 
 def learn(parts: Parts, batch: TensorDictBase, progress: Progress, algo: DictConfig) -> TensorDictBase | None:
