@@ -8,6 +8,7 @@ import hashlib
 import os
 import random
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -16,10 +17,20 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 from tensordict import TensorDictBase
 
-from lf_torchrl.learner import Progress, seed_config
+from lf_torchrl.config import seed_config
 
 if TYPE_CHECKING:
     from lf_torchrl.learner import Parts
+
+
+@dataclass
+class Progress:
+    frames: int = 0  # per seed
+    updates: int = 0  # updates run
+    skipped_updates: int = 0  # updates due while a resumed run refilled an unsaved buffer
+    batches: int = 0
+    wall_s: float = 0.0
+
 
 CHECKPOINT = "checkpoint.pt"
 FORMAT = 1

@@ -147,3 +147,10 @@ def make_env(cfg: DictConfig, num_envs: int | None = None, **overrides: Any) -> 
         "compile_kernel": cfg.compile_env,
     }
     return LeaderFollowerEnv(cfg.env, cfg.reward, cfg.curriculum, **{**kwargs, **overrides})
+
+
+def seed_config(cfg: DictConfig, seed: int) -> DictConfig:
+    """The config of one seed of a population, as a run of that seed alone would have it."""
+    one = cfg.copy()
+    one.seed, one.experiment.seeds = seed, 1
+    return one

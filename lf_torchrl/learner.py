@@ -52,13 +52,6 @@ def population(cfg: DictConfig) -> list[int]:
     return list(range(cfg.seed, cfg.seed + S))
 
 
-def seed_config(cfg: DictConfig, seed: int) -> DictConfig:
-    """The config of one seed of a population, as a run of that seed alone would have it."""
-    one = cfg.copy()
-    one.seed, one.experiment.seeds = seed, 1
-    return one
-
-
 def build(cfg: DictConfig, seeds: list[int] | None = None) -> Parts:
     """Env, models, loss, optimizers, target updater and replay buffers for `seeds` (default: `population(cfg)`)."""
     if cfg.threads > 0:
@@ -122,12 +115,3 @@ def sample_updates(buffers: list[TensorDictReplayBuffer], updates: int, batch_si
     """`updates` batches for every seed, each seed's from its own buffer: [updates, seeds, batch_size]."""
     drawn = [b.sample(updates * batch_size).reshape(updates, batch_size) for b in buffers]
     return drawn[0].unsqueeze(1) if len(drawn) == 1 else torch.stack(drawn, 1)
-
-
-@dataclass
-class Progress:
-    frames: int = 0  # per seed
-    updates: int = 0  # updates run
-    skipped_updates: int = 0  # updates due while a resumed run refilled an unsaved buffer
-    batches: int = 0
-    wall_s: float = 0.0

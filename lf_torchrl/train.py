@@ -39,19 +39,11 @@ from lf_torchrl import checkpoint
 from lf_torchrl.agents.maddpg import PRECISIONS
 from lf_torchrl.algorithms import LearningError
 from lf_torchrl.captures import block_capture_stats
+from lf_torchrl.checkpoint import Progress
 from lf_torchrl.cli import exit_2_if_a_job_failed, require_device, user_errors
-from lf_torchrl.config import CONF_DIR, register_configs, resolve_defaults, saved_config
+from lf_torchrl.config import CONF_DIR, register_configs, resolve_defaults, saved_config, seed_config
 from lf_torchrl.cores import FreeCores
-from lf_torchrl.learner import (
-    TRAIN_EVAL_SEED,
-    Parts,
-    Progress,
-    build,
-    check_memory,
-    population,
-    sample_updates,
-    seed_config,
-)
+from lf_torchrl.learner import TRAIN_EVAL_SEED, Parts, build, check_memory, population, sample_updates
 from lf_torchrl.logs import MetricsCSV, log_eval_videos, torchrl_logger
 from lf_torchrl.provenance import cpu_model, native_bf16, provenance
 

@@ -77,7 +77,40 @@ def main(pilot: Path, grid: Path) -> None:
     fig.tight_layout()
     fig.savefig(pilot / "fig_pilot.png", dpi=110)
     (pilot / "pilot.json").write_text(json.dumps({"pilot": data, "committed_maddpg": committed}, indent=1) + "\n")
-    print(f"{pilot / 'fig_pilot.png'}, {pilot / 'pilot.json'}", file=sys.stderr)
+    (pilot / "pilot.md").write_text(table(data, committed))
+    print(f"{pilot / 'fig_pilot.png'}, {pilot / 'pilot.json'}, {pilot / 'pilot.md'}", file=sys.stderr)
+
+
+def last(curves: list[dict], key: str, digits: int) -> str:
+    return ", ".join(f"{c[key][-1]:.{digits}f}" for c in curves)
+
+
+def table(data: dict, committed: dict) -> str:
+    """Per setting and algorithm: the last greedy evaluation, the leader's part, and when (env-steps, wall time
+    per seed) each seed first reached the committed MADDPG grid's final captures (its seeds 0-1, 2.25 M)."""
+    lines = [
+        "| setting | algorithm | seeds | env-steps a seed | greedy captures / episode (per seed) | leader's "
+        "| first at MADDPG's final: env-steps, wall s a seed |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for reward in sorted(data, key=lambda r: ("case2", "case1").index(r) if r in ("case2", "case1") else 9):
+        target = sum(c["captures_per_episode"][-1] for c in committed.get(reward, [])) / max(len(committed[reward]), 1)
+        lines.append(
+            f"| {reward} | maddpg, committed grid | {len(committed[reward])} | 2,250,000 | "
+            f"{last(committed[reward], 'captures_per_episode', 1)} | "
+            f"{last(committed[reward], 'leader_captures_per_episode', 2)} | - |"
+        )
+        for algo, curves in sorted(data[reward].items()):
+            reached = []
+            for c in curves:
+                hit = next((i for i, v in enumerate(c["captures_per_episode"]) if v >= target), None)
+                reached.append("never" if hit is None else f"{c['env_steps'][hit]:,}, {c['wall_s_per_seed'][hit]:.0f}")
+            lines.append(
+                f"| {reward} | {algo} | {len(curves)} | {curves[0]['env_steps'][-1]:,} | "
+                f"{last(curves, 'captures_per_episode', 1)} | "
+                f"{last(curves, 'leader_captures_per_episode', 2)} | {'; '.join(reached)} |"
+            )
+    return "\n".join(lines) + "\n"
 
 
 if __name__ == "__main__":

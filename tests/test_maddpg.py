@@ -210,7 +210,8 @@ def test_algo_name_picks_the_class_and_a_contradicting_flag_is_refused() -> None
         make_algorithm(tiny_cfg("algo.centralised=false").algo, env, [0])
     bad = tiny_cfg()
     bad.algo.name = "mappo9"
-    with pytest.raises(ValueError, match=r"algo\.name='mappo9' is not allowed: one of \('maddpg', 'iddpg', 'mappo', 'ippo'\)"):
+    allowed = r"\('maddpg', 'iddpg', 'mappo', 'ippo'\)"
+    with pytest.raises(ValueError, match=rf"algo\.name='mappo9' is not allowed: one of {allowed}"):
         make_algorithm(bad.algo, env, [0])
 
 
