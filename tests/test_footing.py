@@ -17,24 +17,31 @@ from lf_torchrl import checkpoint
 from lf_torchrl.config import CONF_DIR
 from lf_torchrl.provenance import NUMERICS, matmul_kind
 from lf_torchrl.train import run
-from runs import TINY
+from runs import TINY, TINY_PPO
 
 DIGITS = Path(__file__).with_name("footing_digits.json")
-# One seed in fp32 (the grid's footing), and a two-seed bf16 population of respawn x case 3 (the study's).
+# MADDPG: one seed in fp32 (the grid's footing), and a two-seed bf16 population of respawn x case 3 (the
+# study's); MAPPO: a two-seed fp32 population (its study's footing). NUMERICS covers every algorithm's digits.
 CASES = {
-    "fp32": ["reward=case2"],
-    "bf16": ["reading=respawn", "reward=case3", "algo.precision=bf16", "experiment.seeds=2"],
+    "fp32": [*TINY, "reward=case2"],
+    "bf16": [*TINY, "reading=respawn", "reward=case3", "algo.precision=bf16", "experiment.seeds=2"],
+    "mappo_fp32": [*TINY_PPO, "algo=mappo", "reward=case1", "experiment.seeds=2"],
 }
 
 
-def tiny_digits(precision: str, where: Path) -> dict:
+def tiny_digits(case: str, where: Path) -> dict:
     """Per seed: a digest of the trained weights and the last batch's critic loss, as metrics.csv holds it."""
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=[*TINY, *CASES[precision]])
+        cfg = compose(config_name="config", overrides=CASES[case])
     run(cfg, where / "run_seed0")
     out = {"params_sha256": [], "last_loss_critic": []}
     for seed_dir in sorted(where.glob("run_seed*")):
-        state = checkpoint.load(seed_dir / checkpoint.CHECKPOINT)["loss"]
+        payload = checkpoint.load(seed_dir / checkpoint.CHECKPOINT)
+        state = (
+            payload["loss"]
+            if "loss" in payload
+            else {f"{part}.{k}": v for part in ("actor", "values") for k, v in payload[part].items()}
+        )
         digest = hashlib.sha256()
         for key in sorted(state):
             digest.update(key.encode() + state[key].contiguous().view(torch.uint8).numpy().tobytes())
@@ -44,7 +51,7 @@ def tiny_digits(precision: str, where: Path) -> dict:
     return out
 
 
-@pytest.mark.parametrize("precision", list(CASES))
+@pytest.mark.parametrize("precision", list(CASES))  # the case's name: its precision (and its algorithm)
 def test_the_training_makes_the_digits_recorded_for_its_footing(tmp_path: Path, precision: str) -> None:
     got = tiny_digits(precision, tmp_path / "a")
     recorded = json.loads(DIGITS.read_text()).get(matmul_kind(), {}).get(precision)
@@ -66,10 +73,10 @@ def test_the_training_makes_the_digits_recorded_for_its_footing(tmp_path: Path, 
     )
 
 
-def record() -> None:
-    """Write this machine's digits for every case into footing_digits.json (other kinds' entries kept)."""
+def record(cases: list[str]) -> None:
+    """Write this machine's digits for `cases` into footing_digits.json (other entries kept)."""
     table = json.loads(DIGITS.read_text()) if DIGITS.is_file() else {}
-    for precision in CASES:
+    for precision in cases:
         with tempfile.TemporaryDirectory() as tmp:
             digits = tiny_digits(precision, Path(tmp))
         table.setdefault(matmul_kind(), {})[precision] = {"numerics": NUMERICS, "digits": digits}
@@ -77,5 +84,5 @@ def record() -> None:
     print(f"recorded {matmul_kind()!r} in {DIGITS}")
 
 
-if __name__ == "__main__" and sys.argv[1:] == ["--record"]:
-    record()
+if __name__ == "__main__" and sys.argv[1:2] == ["--record"]:  # --record [case ...]: all cases by default
+    record(sys.argv[2:] or list(CASES))
