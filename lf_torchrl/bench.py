@@ -241,6 +241,28 @@ def _train_case(cfg_overrides: list[str], args: argparse.Namespace) -> dict:
     }
 
 
+def build_cases(make: Callable, doing: str, args: argparse.Namespace) -> tuple[dict, dict]:
+    """The three cases (one seed in fp32, S seeds in fp32 and in bf16: name -> (seeds, precision)), each built
+    by `make` from the overrides it implies."""
+    S = args.seeds
+    cases = {"1_fp32": (1, "fp32"), f"{S}_fp32": (S, "fp32"), f"{S}_bf16": (S, "bf16")}
+    built = {}
+    for name, (seeds, precision) in cases.items():
+        _log(f"{name}: {doing}")
+        built[name] = make([f"experiment.seeds={seeds}", f"algo.precision={precision}", *args.overrides], args)
+    return cases, built
+
+
+def alternating(built: dict, timer: str, windows: int, scale: float, unit: str) -> dict[str, list[float]]:
+    """Each case's `timer` closure timed in alternating windows, so a drift of the host's speed hits all alike."""
+    times = {name: [] for name in built}
+    for w in range(windows):
+        for name, case in built.items():
+            times[name].append(case[timer]())
+        _log(f"window {w + 1}/{windows}: " + ", ".join(f"{n} {v[-1] * scale:.2f} {unit}" for n, v in times.items()))
+    return times
+
+
 def _sync(device: str) -> None:
     if device.startswith("cuda"):
         torch.cuda.synchronize()
@@ -252,17 +274,8 @@ def train_benchmark(args: argparse.Namespace) -> dict:
     if any(o in ("algo=mappo", "algo=ippo") for o in args.overrides):
         return on_policy_benchmark(args)
     S = args.seeds
-    cases = {"1_fp32": (1, "fp32"), f"{S}_fp32": (S, "fp32"), f"{S}_bf16": (S, "bf16")}
-    built = {}
-    for name, (seeds, precision) in cases.items():
-        _log(f"{name}: filling {seeds} buffer(s) with the real loop")
-        built[name] = _train_case([f"experiment.seeds={seeds}", f"algo.precision={precision}", *args.overrides], args)
-    # Rounds timed in alternating windows, so a drift of the host's speed hits every case alike.
-    per_round = {name: [] for name in cases}
-    for w in range(args.windows):
-        for name, case in built.items():
-            per_round[name].append(case["rounds"]())
-        _log(f"window {w + 1}/{args.windows}: " + ", ".join(f"{n} {v[-1] * 1e3:.1f} ms" for n, v in per_round.items()))
+    cases, built = build_cases(_train_case, "filling the buffer(s) with the real loop", args)
+    per_round = alternating(built, "rounds", args.windows, 1e3, "ms")
     cfg = built["1_fp32"]["cfg"]
     from lf_torchrl.config import make_env
 
@@ -368,20 +381,11 @@ def on_policy_benchmark(args: argparse.Namespace) -> dict:
     """MAPPO / IPPO: the whole loop's frames/s (collect, GAE, epochs) and the update's GFLOP/s against the bmm
     rate at its shapes, one seed in fp32 against S seeds in fp32 and bf16, in alternating windows of one run."""
     S = args.seeds
-    cases = {"1_fp32": (1, "fp32"), f"{S}_fp32": (S, "fp32"), f"{S}_bf16": (S, "bf16")}
-    built = {}
-    for name, (seeds, precision) in cases.items():
-        _log(f"{name}: collecting with the real collector")
-        overrides = [f"experiment.seeds={seeds}", f"algo.precision={precision}", *args.overrides]
-        built[name] = _on_policy_case(overrides, args)
-    per_update = {name: [] for name in cases}
-    for w in range(args.windows):
-        for name, case in built.items():
-            per_update[name].append(case["update"]())
-        _log(f"window {w + 1}/{args.windows}: " + ", ".join(f"{n} {v[-1]:.2f} s" for n, v in per_update.items()))
+    cases, built = build_cases(_on_policy_case, "collecting with the real collector", args)
+    per_update = alternating(built, "update", args.windows, 1.0, "s")
+    cfg = built["1_fp32"]["cfg"]
     from lf_torchrl.config import make_env
 
-    cfg = built["1_fp32"]["cfg"]
     layout = JointLayout.of(make_env(cfg, num_envs=1))
     frames, algo = built["1_fp32"]["frames"], cfg.algo
     rows = frames // algo.minibatches
