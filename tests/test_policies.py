@@ -110,3 +110,29 @@ def test_a_video_of_a_policy_file(policy: Path) -> None:
     assert path == policy.with_name("case2.episodes.gif")
     with Image.open(path) as gif:
         assert gif.n_frames == 50
+
+
+SHIPPED = Path(__file__).parent.parent / "outputs" / "paper" / "policies"
+
+
+def test_every_committed_policy_file_loads() -> None:
+    files = sorted(SHIPPED.glob("*.pt"))
+    assert {"case1.pt", "case2.pt", "case3.pt", "noncom.pt", "case2_mappo.pt"} <= {p.name for p in files}
+    for path in files:
+        cfg, payload, _ = load_trained(path)
+        assert payload["kind"] == "lf-torchrl policy" and cfg.algo.name in ("maddpg", "mappo"), path
+
+
+@pytest.mark.parametrize("name", ["case2", "case2_mappo"])
+def test_a_committed_team_still_plays_as_its_evaluation_says(name: str, tmp_path: Path) -> None:
+    """A shipped team (MADDPG's, MAPPO's) makes with today's code the captures its committed eval.json records,
+    in the same 2,000 evaluation games (another CPU's digits may move a capture or two)."""
+    committed = SHIPPED / f"{name}.pt"
+    recorded = json.loads(committed.with_name(f"{committed.stem}.eval.json").read_text())["trained"]
+    copy = tmp_path / committed.name
+    shutil.copy(committed, copy)
+    now = evaluate.evaluate_run(copy, episodes=recorded["episodes"], record=0)["trained"]
+    assert now["captures"] == pytest.approx(recorded["captures"], rel=2e-3)
+    assert now["leader_captures_per_episode"] == pytest.approx(
+        recorded["leader_captures_per_episode"], rel=0.05, abs=0.01
+    )
