@@ -4,17 +4,18 @@
 # beside the IDDPG cells, then lf-evaluate and lf-analyze per seed. Trained by one commit, from a git worktree
 # of it (development goes on beside it). Resumable: rerun the same line. ~4 min of one core per seed on the
 # CPU of this session's note (lf-bench train algo=mappo experiment=ppo): ~5 h of one core for all 80.
-#   scripts/ppo_study.sh <commit> [threads] [algos]       # e.g. scripts/ppo_study.sh 556891d 1 "mappo ippo"
+#   scripts/ppo_study.sh <commit> [threads] [algos] [rewards]   # e.g. scripts/ppo_study.sh 556891d 1 "mappo ippo" "case3 noncom"
 set -euo pipefail
-commit=${1:?usage: scripts/ppo_study.sh <commit> [threads] [algos]}
+commit=${1:?usage: scripts/ppo_study.sh <commit> [threads] [algos] [rewards]}
 threads=${2:-1}
 algos=${3:-mappo ippo}
+rewards=${4:-case2 case1 case3 noncom}
 repo=$(git rev-parse --show-toplevel)
 wt=${STUDY_WORKTREE:-$repo/../ppo-study-$commit}
 [ -d "$wt" ] || git -C "$repo" worktree add --detach "$wt" "$commit"
 out=$repo/outputs/sensitivity/paper
 for algo in $algos; do
-  for reward in case2 case1 case3 noncom; do
+  for reward in $rewards; do
     # python -m in the worktree: its code and its conf/ train, not the checkout's
     (cd "$wt" && PYTHONPATH="$wt" python -m lf_torchrl.train reading=paper algo="$algo" reward="$reward" \
       experiment=ppo seed=0 experiment.seeds=10 threads="$threads" resume=auto logger=none \
