@@ -62,10 +62,10 @@ def test_a_code_change_makes_the_tree_dirty(tmp_path: Path) -> None:
 
 
 def test_bf16_on_a_cpu_that_emulates_it_is_said_in_one_line(tmp_path: Path, monkeypatch, capsys) -> None:
-    from lf_torchrl import train
+    from lf_torchrl import experiment
 
     for native, said in ((None, True), ("AMX", False)):
-        monkeypatch.setattr(train, "native_bf16", lambda native=native: native)
+        monkeypatch.setattr(experiment, "native_bf16", lambda native=native: native)
         run(tiny_cfg("experiment.episodes=4", "algo.precision=bf16"), tmp_path / str(native))
         lines = [ln for ln in capsys.readouterr().err.splitlines() if "bf16 is emulated here" in ln]
         assert len(lines) == (1 if said else 0)

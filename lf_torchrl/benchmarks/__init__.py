@@ -1,0 +1,1 @@
+"""`lf-bench`'s benchmarks (lf_torchrl/bench.py is its command line)."""

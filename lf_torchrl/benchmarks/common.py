@@ -1,0 +1,91 @@
+"""What every benchmark shares: progress lines, timed windows alternated between cases, the bmm rate (the
+limit an update is measured against), and the machine the figures were measured on."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import sys
+import time
+from collections.abc import Callable
+
+import torch
+
+
+def log(msg: str) -> None:
+    print(f"[lf-bench] {msg}", file=sys.stderr, flush=True)
+
+
+def rate(run: Callable[[int], None], steps: int, windows: int) -> float:
+    """Median over `windows` timed windows of `steps` calls: calls per second."""
+    rates = []
+    for _ in range(windows):
+        start = time.perf_counter()
+        run(steps)
+        rates.append(steps / (time.perf_counter() - start))
+    return statistics.median(rates)
+
+
+def build_cases(make: Callable, doing: str, args: argparse.Namespace) -> tuple[dict, dict]:
+    """The three cases (one seed in fp32, S seeds in fp32 and in bf16: name -> (seeds, precision)), each built
+    by `make` from the overrides it implies."""
+    S = args.seeds
+    cases = {"1_fp32": (1, "fp32"), f"{S}_fp32": (S, "fp32"), f"{S}_bf16": (S, "bf16")}
+    built = {}
+    for name, (seeds, precision) in cases.items():
+        log(f"{name}: {doing}")
+        built[name] = make([f"experiment.seeds={seeds}", f"algo.precision={precision}", *args.overrides], args)
+    return cases, built
+
+
+def alternating(built: dict, timer: str, windows: int, scale: float, unit: str) -> dict[str, list[float]]:
+    """Each case's `timer` closure timed in alternating windows, so a drift of the host's speed hits all alike."""
+    times = {name: [] for name in built}
+    for w in range(windows):
+        for name, case in built.items():
+            times[name].append(case[timer]())
+        log(f"window {w + 1}/{windows}: " + ", ".join(f"{n} {v[-1] * scale:.2f} {unit}" for n, v in times.items()))
+    return times
+
+
+def sync(device: str) -> None:
+    if device.startswith("cuda"):
+        torch.cuda.synchronize()
+
+
+def bmm_rate(shapes: list[tuple[int, ...]], dtype: torch.dtype, device: str, reps: int = 20) -> float:
+    """GFLOP/s of plain `torch.bmm` over `shapes` and their backward transposes: the limit a round can reach."""
+    calls = []
+    for b, m, k, n in shapes:
+        for x, y in (((b, m, k), (b, k, n)), ((b, m, n), (b, n, k)), ((b, k, m), (b, m, n))):  # fwd, dX, dW
+            calls.append((torch.randn(x, device=device, dtype=dtype), torch.randn(y, device=device, dtype=dtype)))
+    flops = sum(2 * x.shape[0] * x.shape[1] * x.shape[2] * y.shape[2] for x, y in calls)
+
+    def run(n: int) -> None:
+        for _ in range(n):
+            for x, y in calls:
+                torch.bmm(x, y)
+        if device.startswith("cuda"):
+            torch.cuda.synchronize()
+
+    run(3)
+    return flops * rate(run, reps, 5) / 1e9
+
+
+def machine() -> dict:
+    """What the figures were measured on: a speed is only this machine's scale (bf16 above all)."""
+    from lf_torchrl.provenance import cpu_model, matmul_kind, native_bf16
+
+    return {
+        "cpu_count": os.cpu_count(),
+        "torch_threads": torch.get_num_threads(),
+        "torch": torch.__version__,
+        "python": platform.python_version(),
+        "processor": platform.processor() or platform.machine(),
+        "cpu_model": cpu_model(),
+        "native_bf16": native_bf16(),  # AMX or AVX512_BF16; None: bf16 matmuls are emulated here
+        "matmul": matmul_kind(),
+        "cuda": torch.cuda.get_device_name() if torch.cuda.is_available() else None,
+    }

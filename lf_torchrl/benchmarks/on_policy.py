@@ -1,0 +1,111 @@
+"""`lf-bench train algo=mappo|ippo`: the on-policy loop's frames/s (collect, GAE, epochs) and the update's
+GFLOP/s against the bmm rate at its shapes."""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import statistics
+import time
+
+import torch
+
+from lf_torchrl.agents.models import JointLayout
+from lf_torchrl.benchmarks.common import alternating, bmm_rate, build_cases, sync
+
+
+def _on_policy_case(cfg_overrides: list[str], args: argparse.Namespace) -> dict:
+    """One batch collected by the real collector and a closure timing the whole update on it (GAE, epochs)."""
+    from hydra import compose, initialize_config_dir
+    from torchrl.collectors import Collector
+
+    from lf_torchrl.config import CONF_DIR, register_configs, resolve_defaults
+    from lf_torchrl.learner import build
+
+    register_configs()
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = resolve_defaults(compose(config_name="config", overrides=[f"device={args.device}", *cfg_overrides]))
+    parts = build(cfg)
+    M, exp = len(parts.seeds), cfg.experiment
+    frames = exp.num_envs * exp.steps_per_batch  # per seed
+    collector = Collector(
+        parts.env,
+        parts.algorithm.policy,
+        frames_per_batch=frames * M,
+        total_frames=(1 + args.batches) * frames * M,
+        device=cfg.device,
+        track_traj_ids=False,
+        auto_register_policy_transforms=False,
+    )
+    tick, collect = time.perf_counter(), []
+    for batch in collector:  # noqa: B007  (the last one is what the update is timed on)
+        collect.append(time.perf_counter() - tick)
+        tick = time.perf_counter()
+    collector.shutdown()
+
+    def update() -> float:
+        start = time.perf_counter()
+        parts.algorithm.update(batch)
+        sync(args.device)
+        return time.perf_counter() - start
+
+    update()  # Adam state, allocator, autocast caches
+    return {"cfg": cfg, "seeds": M, "update": update, "collect_s": statistics.median(collect[1:]), "frames": frames}
+
+
+def ppo_shapes(layout: JointLayout, cfg, rows: int, members: int) -> list[tuple[int, ...]]:
+    """The (batch, m, k, n) of every bmm of a PPO gradient step's forward (actor and values, all agents)."""
+    A = layout.n_agents * members
+    actor = [layout.max_obs, *cfg.hidden, 2 * 2 + (layout.act_dims[0] - 2)]
+    values = [layout.joint_obs if cfg.centralised else layout.max_obs, *cfg.hidden, 1]
+    return [(A, rows, i, o) for dims in (actor, values) for i, o in itertools.pairwise(dims)]
+
+
+def on_policy_benchmark(args: argparse.Namespace) -> dict:
+    """MAPPO / IPPO: the whole loop's frames/s (collect, GAE, epochs) and the update's GFLOP/s against the bmm
+    rate at its shapes, one seed in fp32 against S seeds in fp32 and bf16, in alternating windows of one run."""
+    torch.set_num_threads(args.threads)
+    S = args.seeds
+    cases, built = build_cases(_on_policy_case, "collecting with the real collector", args)
+    per_update = alternating(built, "update", args.windows, 1.0, "s")
+    cfg = built["1_fp32"]["cfg"]
+    from lf_torchrl.config import make_env
+
+    layout = JointLayout.of(make_env(cfg, num_envs=1))
+    frames, algo = built["1_fp32"]["frames"], cfg.algo
+    rows = frames // algo.minibatches
+    step_flops = 3 * sum(2 * b * m * k * n for b, m, k, n in ppo_shapes(layout, algo, rows, 1))  # fwd, dX, dW
+    update_flops = step_flops * algo.epochs * algo.minibatches  # one seed; GAE's two value passes left out
+    total_frames = cfg.experiment.episodes * make_env(cfg, num_envs=1).cfg.max_steps
+    result: dict = {
+        "benchmark": "train",
+        "what": f"{algo.name}: one collected batch ({cfg.experiment.num_envs} games x {cfg.experiment.steps_per_batch} "
+        f"steps a seed) and the whole update on it ({algo.epochs} epochs x {algo.minibatches} minibatches of {rows} "
+        f"frames), one seed in fp32 and {S} seeds in fp32 and bf16, timed in alternating windows in one run",
+        "update_gflop_per_seed": round(update_flops / 1e9, 3),
+        "cases": {},
+    }
+    base = None
+    for name, case in built.items():
+        seeds, t = case["seeds"], statistics.median(per_update[name])
+        dtype = torch.bfloat16 if cases[name][1] == "bf16" else torch.float32
+        limit = bmm_rate(ppo_shapes(layout, algo, rows, seeds), dtype, args.device)
+        loop_fps = frames * seeds / (case["collect_s"] + t)  # every seed's frames
+        base = base or loop_fps
+        gflops = update_flops * seeds / t / 1e9
+        run_s = total_frames * seeds / loop_fps  # the process, all its seeds
+        result["cases"][name] = {
+            "seeds": seeds,
+            "precision": cases[name][1],
+            "collect_s": round(case["collect_s"], 3),
+            "update_s": round(t, 3),
+            "loop_frames_per_s": round(loop_fps, 1),
+            "per_seed_speedup_vs_1_fp32": round(loop_fps / base, 2),
+            "update_gflop_per_s": round(gflops, 1),
+            "bmm_gflop_per_s_at_these_shapes": round(limit, 1),
+            "fraction_of_bmm_rate": round(gflops / limit, 3),
+            "projected_run_s": round(run_s, 1),  # experiment.episodes of this config, one process
+            "projected_run_s_per_seed": round(run_s / seeds, 1),
+            "update_s_windows": [round(v, 3) for v in per_update[name]],
+        }
+    return result
