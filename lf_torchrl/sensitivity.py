@@ -18,114 +18,20 @@ import math
 from pathlib import Path
 
 import numpy as np
-from scipy import stats
 
-from lf_torchrl.config import READINGS_FOR_ONE_REWARD
-from lf_torchrl.results import SETTINGS, Run, claims, holm_over, load_runs, mean_ci, per_setting, share_interval
-
-COLUMNS = ("paper", "respawn", "narrow_view", "respawn_narrow", "prose_case3", "iddpg", "mappo", "ippo")
-OTHER_ALGORITHMS = {  # columns of another algorithm under the paper reading, as results.md describes them
-    "iddpg": "the paper reading with decentralised critics",
-    "mappo": "the paper reading trained by MAPPO (on-policy, centralised values; its own protocol, README)",
-    "ippo": "the paper reading trained by IPPO (MAPPO with each value seeing its own agent only)",
-}
-COUNTED_AS_EVENTS = ("respawn", "respawn_narrow")  # a capture moves the prey: captures are events, not steps
-BASE = {"respawn_narrow": "respawn"}  # the column a column's captures are compared with; the rest: paper
-# Cells topped up from 5 to 10 seeds because a verdict's p fell between 0.01 and 0.2 (optional stopping: their
-# p values are optimistic). From issue 22 on, n = 10 a cell is fixed in advance and nothing is topped up by p.
-TOPPED_UP_BY_P = (
-    "narrow_view x case1",
-    "narrow_view x case3",
-    "respawn x case1",
-    "respawn x case2",
-    "respawn x case3",
-    "respawn x noncom",
-    "respawn_narrow x case1",
-    "respawn_narrow x case2",
-    "respawn_narrow x case3",
-    "respawn_narrow x noncom",
-    "iddpg x case1",
-    "iddpg x noncom",
+from lf_torchrl.readings import (
+    COUNTED_AS_EVENTS,
+    OTHER_ALGORITHMS,
+    TOPPED_UP_BY_P,
+    against_base,
+    channel,
+    grid_against_itself,
+    load_columns,
+    matrix,
+    own_tests,
+    welch_rows,
 )
-
-
-def column_of(run: Run) -> str:
-    """The matrix column of a run: its reading (MADDPG), or its algorithm (under the paper reading)."""
-    if run.algo == "maddpg":
-        return run.reading
-    return run.algo if run.reading == "paper" else f"{run.reading}+{run.algo}"
-
-
-def welch_diff(a: list[float], b: list[float]) -> tuple[float, float]:
-    """mean(a) - mean(b) and the half-width of its 95% Welch interval (NaN with fewer than 2 each)."""
-    if len(a) < 2 or len(b) < 2:
-        return (float(np.mean(a) - np.mean(b)) if a and b else math.nan), math.nan
-    va, vb = np.var(a, ddof=1) / len(a), np.var(b, ddof=1) / len(b)
-    df = (va + vb) ** 2 / (va**2 / (len(a) - 1) + vb**2 / (len(b) - 1)) if va + vb > 0 else 1.0
-    return float(np.mean(a) - np.mean(b)), float(stats.t.ppf(0.975, df) * math.sqrt(va + vb))
-
-
-def effects(table: dict[str, dict]) -> list[tuple[float, float | tuple[float, float], str]]:
-    """Each claim's effect, in `report.claims` order: a capture difference with its 95% Welch half-width, or
-    the mean of the seeds' shares with its 95% bootstrap interval (low, high)."""
-    cap = {s: table[s]["captures_per_100k"] for s in SETTINGS}
-
-    def share(setting: str, who: str) -> tuple[float, tuple[float, float], str]:
-        mean, low, high = share_interval(table[setting][f"{who}_share_per_seed"])
-        return mean, (low, high), f"{who} share"
-
-    out = [(*welch_diff(cap[c], cap["noncom"]), "captures / 100k") for c in ("case1", "case2", "case3")]
-    out += [share("case1", "leader"), share("case2", "follower")]
-    out += [(*welch_diff(cap["case3"], cap[o]), "captures / 100k") for o in ("case1", "case2")]
-    return out
-
-
-def load_columns(sweep: Path, paper: Path | None = None) -> dict[str, list[Run]]:
-    """Runs per column, in COLUMNS order (then any other); the paper column from `paper` if the sweep has none."""
-    runs = load_runs(sweep, algo=None, nested=True)
-    if paper is not None and not any(column_of(r) == "paper" for r in runs):
-        runs += [r for r in load_runs(paper, "maddpg") if r.reading == "paper"]
-    found: dict[str, list[Run]] = {}
-    for r in runs:
-        found.setdefault(column_of(r), []).append(r)
-    order = [c for c in COLUMNS if c in found] + sorted(set(found) - set(COLUMNS))
-    return {c: found[c] for c in order}
-
-
-def matrix(columns: dict[str, list[Run]]) -> dict[str, dict]:
-    """Per column: the table, the tested claims with their effects, the seeds per setting and any borrowed settings."""
-    out = {}
-    paper = [r for r in columns.get("paper", []) if r.eval is not None]
-    for col, runs in columns.items():
-        good = [r for r in runs if r.eval is not None]
-        borrowed = []
-        if col in READINGS_FOR_ONE_REWARD:
-            own = READINGS_FOR_ONE_REWARD[col]
-            borrowed = sorted({r.reward for r in paper if r.reward != own})
-            good = [r for r in good if r.reward == own] + [r for r in paper if r.reward != own]
-        table = per_setting(good)
-        tested = claims(table)
-        for c, (value, ci, unit) in zip(tested, effects(table), strict=True):
-            c["effect"], c["effect_ci"], c["unit"] = value, ci, unit
-            c["repeat"] = set(c["settings"]) <= set(borrowed)  # only borrowed runs: the paper column's test again
-        holm_over(tested, [not c["repeat"] for c in tested])  # each column its own family of its own tests
-        out[col] = {"table": table, "claims": tested, "borrowed": borrowed, "footing": footings(good)}
-    return out
-
-
-def footings(runs: list[Run]) -> dict[str, list[str]]:
-    """What trained a column's runs: footing -> the runs' names (`unrecorded` where a summary has none)."""
-    found: dict[str, list[str]] = {}
-    for r in runs:
-        label = (r.provenance or {}).get("footing", "unrecorded")
-        found.setdefault(label, []).append(r.dir.name)
-    return dict(sorted(found.items()))
-
-
-def own_tests(col: dict) -> tuple[int, int]:
-    """(claims that hold after Holm, claims tested) among a column's own tests: repeats are not counted."""
-    own = [c for c in col["claims"] if not c["repeat"] and not math.isnan(c["p"])]
-    return sum(c["holds_holm"] for c in own), len(own)
+from lf_torchrl.results import SETTINGS, Run, load_runs, mean_ci, per_setting
 
 
 def _cell(c: dict) -> str:
@@ -142,29 +48,22 @@ def _cell(c: dict) -> str:
     return f"{verdict} (p {c['p_holm']:.2g}; {effect})"
 
 
-def channel(runs: list[Run]) -> dict[str, dict[str, tuple[float, float] | None]]:
-    """Per COM setting, from analysis.json: the cost of forcing "free" (captures/episode), speaker and listener bits."""
-    out = {}
-    for setting in ("case1", "case2", "case3"):
-        found = [r.analysis for r in runs if r.reward == setting and r.analysis]
-        info = [a["information"] for a in found if a.get("information")]
-        out[setting] = {
-            "free_cost": mean_ci([-a["intervention_change"]["free/push_kept"] for a in found]) if found else None,
-            "speaker_bits": mean_ci([i["speaker_bits"] for i in info]) if info else None,
-            "listener_bits": mean_ci([float(np.mean(i["listener_bits_per_follower"])) for i in info]) if info else None,
-            "seeds": len(found),
-        }
-    return out
-
-
 def _row(column: str) -> str:
     return f"{column} (events)" if column in COUNTED_AS_EVENTS else column
 
 
 def results_md(sweep: Path, columns: dict[str, list[Run]], tested: dict[str, dict], vs_base: dict[str, dict]) -> str:
+    """results.md but its last section (`grid_md`): one section a function, in the order they appear."""
     cols = list(tested)
+    lines = _intro(sweep, cols) + _claims_matrix(tested, cols) + _by_rank(tested, cols) + _footing(tested, cols)
+    lines += _captures(tested, cols) + _against_base(vs_base) + _channel(columns, cols)
+    lines += _missing(columns, tested, cols)
+    return "\n".join(lines)
+
+
+def _intro(sweep: Path, cols: list[str]) -> list[str]:
     others = "; ".join(f"`{c}` is {OTHER_ALGORITHMS[c]}" for c in cols if c in OTHER_ALGORITHMS)
-    lines = [
+    return [
         f"# Which readings reproduce the paper: `{sweep}`",
         "",
         "Each column is one reading of what the paper leaves open (SPEC §8), MADDPG, the full protocol "
@@ -183,6 +82,11 @@ def results_md(sweep: Path, columns: dict[str, list[Run]], tested: dict[str, dic
         "**events**; elsewhere they are touching steps (MPE counting). Compare verdicts across that line, "
         "not capture counts.",
         "",
+    ]
+
+
+def _claims_matrix(tested: dict[str, dict], cols: list[str]) -> list[str]:
+    lines = [
         "## The claims matrix",
         "",
         "| claim | " + " | ".join(cols) + " |",
@@ -205,7 +109,11 @@ def results_md(sweep: Path, columns: dict[str, list[Run]], tested: dict[str, dic
         "Topped up from 5 to 10 seeds because a p fell between 0.01 and 0.2 (optional stopping, so their p "
         "values are optimistic): " + ", ".join(TOPPED_UP_BY_P) + ". Every other cell's n was fixed before it ran.",
     ]
-    lines += ["", "## The capture claims by rank (robustness)", ""]
+    return lines
+
+
+def _by_rank(tested: dict[str, dict], cols: list[str]) -> list[str]:
+    lines = ["", "## The capture claims by rank (robustness)", ""]
     lines += [
         "One-sided Mann-Whitney U p over seeds (exact), raw, with Welch's raw p in brackets: a verdict that "
         "rests on one far seed shows here as a rank p well above Welch's.",
@@ -221,7 +129,11 @@ def results_md(sweep: Path, columns: dict[str, list[Run]], tested: dict[str, dic
             x = tested[c]["claims"][i]
             cells.append("n/a" if math.isnan(x["p"]) else f"{x['p_rank']:.2g} ({x['p']:.2g})")
         lines.append(f"| {claim['claim']} | " + " | ".join(cells) + " |")
-    lines += ["", "## What trained each column (footing)", ""]
+    return lines
+
+
+def _footing(tested: dict[str, dict], cols: list[str]) -> list[str]:
+    lines = ["", "## What trained each column (footing)", ""]
     lines += [
         "A footing is the training code's numerics version, the precision and the machine's matmul kind "
         "(`summary.json` -> `provenance`; `lf_torchrl/provenance.py`): runs on one footing differ only by "
@@ -234,7 +146,11 @@ def results_md(sweep: Path, columns: dict[str, list[Run]], tested: dict[str, dic
         found = tested[c]["footing"]
         cell = "; ".join(f"{label}: {len(names)}" for label, names in found.items())
         lines.append(f"| {c} | {'**mixed**: ' if len(found) > 1 else ''}{cell} |")
-    lines += [
+    return lines
+
+
+def _captures(tested: dict[str, dict], cols: list[str]) -> list[str]:
+    lines = [
         "",
         "## Captures per setting (mean ± 95% CI over seeds, per 100k steps; leader share: the mean of the seeds')",
         "",
@@ -250,22 +166,31 @@ def results_md(sweep: Path, columns: dict[str, list[Run]], tested: dict[str, dic
             mean, ci = mean_ci(row["captures_per_100k"])
             cells.append(f"{mean:,.0f} ± {ci:,.0f} ({row['leader_share']:.3f})")  # the mean of the seeds' shares
         lines.append(f"| {_row(c)} | " + " | ".join(cells) + " |")
-    if vs_base:
-        lines += ["", "## Each column against its base column, per setting", ""]
-        lines += [
-            "What a reading (or IDDPG) changes: its own runs' captures per 100k minus its base column's (the "
-            "paper column; respawn for respawn_narrow, so that events meet events), with the 95% Welch interval "
-            "and the two-sided Welch p (each comparison alone, not corrected). Settings a reading borrows are "
-            "left out.",
-            "",
-            "| column | against | " + " | ".join(SETTINGS) + " |",
-            "| --- | --- |" + " --- |" * len(SETTINGS),
-        ]
-        for c, against in vs_base.items():
-            found = {r["setting"]: f"{r['diff']:+,.0f} ± {r['ci']:,.0f} (p {r['p']:.2g})" for r in against["rows"]}
-            cells = " | ".join(found.get(s, "-") for s in SETTINGS)
-            lines.append(f"| {_row(c)} | {_row(against['base'])} | {cells} |")
-    lines += ["", "## The channel per reading (lf-analyze; mean ± 95% CI over seeds)", ""]
+    return lines
+
+
+def _against_base(vs_base: dict[str, dict]) -> list[str]:
+    if not vs_base:
+        return []
+    lines = ["", "## Each column against its base column, per setting", ""]
+    lines += [
+        "What a reading (or IDDPG) changes: its own runs' captures per 100k minus its base column's (the "
+        "paper column; respawn for respawn_narrow, so that events meet events), with the 95% Welch interval "
+        "and the two-sided Welch p (each comparison alone, not corrected). Settings a reading borrows are "
+        "left out.",
+        "",
+        "| column | against | " + " | ".join(SETTINGS) + " |",
+        "| --- | --- |" + " --- |" * len(SETTINGS),
+    ]
+    for c, against in vs_base.items():
+        found = {r["setting"]: f"{r['diff']:+,.0f} ± {r['ci']:,.0f} (p {r['p']:.2g})" for r in against["rows"]}
+        cells = " | ".join(found.get(s, "-") for s in SETTINGS)
+        lines.append(f"| {_row(c)} | {_row(against['base'])} | {cells} |")
+    return lines
+
+
+def _channel(columns: dict[str, list[Run]], cols: list[str]) -> list[str]:
+    lines = ["", "## The channel per reading (lf-analyze; mean ± 95% CI over seeds)", ""]
     lines += ['Cost of forcing every command to "free" (captures per episode lost), speaker and listener bits.', ""]
     lines += ['| reading | setting | seeds | cost of "free" | speaker bits | listener bits |', "|" + " --- |" * 6]
     for c in cols:
@@ -275,13 +200,17 @@ def results_md(sweep: Path, columns: dict[str, list[Run]], tested: dict[str, dic
             fmt = ["-" if v is None else f"{v[0]:.3f} ± {v[1]:.3f}" for v in (ch["speaker_bits"], ch["listener_bits"])]
             free = "-" if ch["free_cost"] is None else f"{ch['free_cost'][0]:.2f} ± {ch['free_cost'][1]:.2f}"
             lines.append(f"| {_row(c)} | {setting} | {ch['seeds']} | {free} | {fmt[0]} | {fmt[1]} |")
+    return lines
+
+
+def _missing(columns: dict[str, list[Run]], tested: dict[str, dict], cols: list[str]) -> list[str]:
     problems = [(c, r) for c, runs in columns.items() for r in runs if r.problem]
     missing = [f"{c} x {s}" for c in cols for s in SETTINGS if not tested[c]["table"][s]["seeds"]]
-    lines += ["", "## Missing or unfinished runs (not averaged)", ""]
+    lines = ["", "## Missing or unfinished runs (not averaged)", ""]
     lines += [f"- {c}: `{r.dir}`: {r.problem}" for c, r in problems] or ["- none"]
     lines += ["", "Cells with no finished run: " + (", ".join(missing) if missing else "none"), ""]
     lines += ["Figure: `fig_readings.png`.", ""]
-    return "\n".join(lines)
+    return lines
 
 
 def fig_readings(tested: dict[str, dict], path: Path) -> None:
@@ -346,59 +275,6 @@ def sensitivity_report(sweep: Path, paper: Path | None = None) -> dict[str, dict
         "against_base": vs_base,
         "grid_against_itself": vs_grid,
         "problems": {str(r.dir): r.problem for rs in columns.values() for r in rs if r.problem},
-    }
-
-
-def welch_rows(a: dict[str, dict], b: dict[str, dict], settings: tuple[str, ...] = SETTINGS) -> list[dict]:
-    """Captures per 100k of table `a` against table `b` (`per_setting`), per setting with runs on both
-    sides: the means, the difference with its 95% Welch interval and the two-sided Welch p."""
-    rows = []
-    for s in settings:
-        x, y = a[s]["captures_per_100k"], b[s]["captures_per_100k"]
-        if not x or not y:
-            continue
-        diff, ci = welch_diff(x, y)
-        p = float(stats.ttest_ind(x, y, equal_var=False).pvalue) if len(x) > 1 and len(y) > 1 else math.nan
-        rows.append(
-            {
-                "setting": s,
-                "n": (len(x), len(y)),
-                "means": (float(np.mean(x)), float(np.mean(y))),
-                "diff": diff,
-                "ci": ci,
-                "p": p,
-            }
-        )
-    return rows
-
-
-def against_base(tested: dict[str, dict]) -> dict[str, dict]:
-    """Each column's own runs against its base column's (`BASE`: the paper column, or respawn for
-    respawn_narrow, so that events meet events), per setting (`welch_rows`). Left out: settings a column
-    borrows from the paper column, columns whose base has no runs, and respawn (events against steps)."""
-    out = {}
-    for c, t in tested.items():
-        base = BASE.get(c, "paper")
-        events_meet_steps = (c in COUNTED_AS_EVENTS) != (base in COUNTED_AS_EVENTS)  # respawn: no base
-        if c == "paper" or base not in tested or events_meet_steps:
-            continue
-        settings = tuple(s for s in SETTINGS if s not in t["borrowed"])
-        out[c] = {"base": base, "rows": welch_rows(t["table"], tested[base]["table"], settings)}
-    return out
-
-
-def grid_against_itself(tested: dict[str, dict], columns: dict[str, list[Run]], paper: Path | None) -> dict | None:
-    """The same configs trained twice: the sweep's own paper column (the study's footing) against the grid
-    in `paper` (another code version and precision), per setting (`welch_rows`); None unless both exist.
-    (`load_columns` takes the paper column from `paper` only when the sweep has none of its own.)"""
-    if paper is None or "paper" not in tested:
-        return None
-    if any(paper.resolve() in r.dir.resolve().parents for r in columns["paper"]):
-        return None  # the paper column is the grid itself
-    grid = [r for r in load_runs(paper, "maddpg") if r.reading == "paper" and r.eval is not None]
-    return {
-        "rows": welch_rows(tested["paper"]["table"], per_setting(grid)),
-        "footings": (tested["paper"]["footing"], footings(grid)),
     }
 
 
