@@ -28,3 +28,20 @@ hydra:
     subdir: ${reading_dir:${reading.name}}${reward.name}_${algo.name}_seed${seed}
   job:
     chdir: false
+  help:
+    app_name: lf-train
+    template: |-
+      lf-train: one run of the Leader-Follower game (README: Training, Config). Every key is documented in its dataclass.
+
+      == Configuration groups ==
+      Compose your configuration from those groups (group=option)
+
+      ${user_groups:}
+
+      == Config ==
+      Override anything in the config (foo.bar=value)
+
+      $CONFIG
+
+      Powered by Hydra (https://hydra.cc)
+      Use --hydra-help to view Hydra specific help

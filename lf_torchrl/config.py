@@ -9,17 +9,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
 
 from lf_torchrl.algorithms import ALGORITHMS
-from lf_torchrl.env.config import CurriculumConfig, EnvConfig, RewardConfig
+from lf_torchrl.env.config import CONF_DIR, CurriculumConfig, EnvConfig, RewardConfig
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
-
-CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 
 
 @dataclass
@@ -94,10 +91,19 @@ def register_configs() -> None:
         # conf/hydra/launcher/slurm.yaml: CPUs = threads (0, torch's default, asks for 2); GB for the buffers.
         "slurm_cpus": lambda threads: int(threads) if int(threads) > 0 else 2,
         "slurm_mem_gb": lambda seeds, size: 2 + math.ceil(0.913 * int(seeds) * int(size) / 1e6),  # 0.85 GiB / 1e6
+        "user_groups": user_groups,  # lf-train --help (conf/config.yaml: hydra.help.template)
     }
     for name, fn in resolvers.items():
         if not OmegaConf.has_resolver(name):
             OmegaConf.register_new_resolver(name, fn)
+
+
+def user_groups() -> str:
+    """The config groups a user picks from, one line each (`algo: iddpg, ippo, maddpg, mappo`), for lf-train
+    --help: Hydra's own list also offers the schemas and `algo_experiment`, which config.yaml picks itself."""
+    picked_for_the_user = {"hydra", "algo_experiment"}
+    groups = sorted(d for d in CONF_DIR.iterdir() if d.is_dir() and d.name not in picked_for_the_user)
+    return "\n".join(f"{d.name}: {', '.join(sorted(f.stem for f in d.glob('*.yaml')))}" for d in groups)
 
 
 def resolve_defaults(cfg: DictConfig) -> DictConfig:

@@ -6,7 +6,7 @@ from hydra.errors import ConfigCompositionException
 from omegaconf.errors import ValidationError
 
 from lf_torchrl.config import CONF_DIR, make_env, register_configs
-from lf_torchrl.env.config import REWARD_CASES
+from lf_torchrl.env.config import reward_case
 
 register_configs()
 
@@ -24,12 +24,25 @@ def test_defaults_are_the_spec() -> None:
     assert env.n_followers == 3 and env.commands and env.batch_size == (2,)
 
 
-@pytest.mark.parametrize("case", sorted(REWARD_CASES))
+# Paper Table III, as printed: leader (self, for a follower's capture), follower (self, for the leader's, for
+# another follower's). Case 3's "other follower" cell reads 4 (the prose says 2: SPEC §4, reading=prose_case3).
+TABLE_III = {
+    "case1": (5, 5, 5, 5, 5),
+    "case2": (3, 4, 4, 0, 2),
+    "case3": (6, 4, 4, 0, 4),
+    "noncom": (5, 5, 5, 5, 5),
+}
+PAYMENTS = ("leader_self", "leader_follower", "follower_self", "follower_leader", "follower_other")
+
+
+@pytest.mark.parametrize("case", sorted(TABLE_III))
 def test_each_reward_yaml_is_table_iii(case: str) -> None:
-    cfg = _compose(f"reward={case}")
-    env = make_env(cfg, num_envs=1)
-    assert env.reward_cfg == REWARD_CASES[case]
-    assert env.commands == (case != "noncom")
+    """conf/reward/<case>.yaml is the one place a setting's values are written: Hydra's config and the
+    env's `reward="<case>"` both read it."""
+    env = make_env(_compose(f"reward={case}"), num_envs=1)
+    assert tuple(getattr(env.reward_cfg, k) for k in PAYMENTS) == TABLE_III[case]
+    assert env.commands == (case != "noncom") and env.reward_cfg.name == case
+    assert reward_case(case) == env.reward_cfg
 
 
 def test_overrides_reach_the_env() -> None:
@@ -100,3 +113,15 @@ def test_run_dirs_say_their_reading() -> None:
         respawn = compose(config_name="config", overrides=["reading=respawn", "reward=case2"], return_hydra_config=True)
     assert paper.hydra.sweep.subdir == "case1_maddpg_seed3"  # the committed grid's layout, unchanged
     assert respawn.hydra.sweep.subdir == "respawn/case2_maddpg_seed0"
+
+
+def test_help_offers_the_groups_a_user_picks_and_not_the_schemas() -> None:
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "lf_torchrl.train", "--help"], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    groups = out.stdout.split("== Configuration groups ==")[1].split("== Config ==")[0]
+    assert "algo: iddpg, ippo, maddpg, mappo\n" in groups and "reward: case1, case2, case3, noncom\n" in groups
+    assert "schema" not in groups and "algo_experiment" not in groups
+    assert "seed: 0" in out.stdout  # the composed config follows

@@ -1,21 +1,23 @@
 """Typed configuration of the Leader-Follower game (SPEC §1-4): every choice is a key here.
 
-The dataclasses are Hydra structured-config schemas (registered in `lf_torchrl.conf_store`); the
-values a user picks live in `conf/env/`, `conf/reward/` and `conf/curriculum/`. Every check runs in
+The dataclasses are Hydra structured-config schemas (registered in `lf_torchrl.config`); the
+values a user picks live in `conf/env/`, `conf/reward/` and `conf/curriculum/` (`reward_case` reads a
+reward setting's values from its YAML file: the one place they are written). Every check runs in
 `__post_init__`, so a bad value raises when the config is built, naming the key and what is allowed.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+CONF_DIR = Path(__file__).resolve().parents[2] / "conf"  # the config groups' YAML files (Hydra's config dir)
 INTEGRATORS = ("mpe", "mpe2")
 MAX_FOLLOWERS = 8
 
@@ -163,20 +165,16 @@ class RewardConfig:
         _positive(f"{prefix}.penalty_bound", self.penalty_bound)
 
 
-# Paper Table III. Case 3's "other follower" cell is 4 as printed; the prose reads 2 (SPEC §4).
-REWARD_CASES: dict[str, RewardConfig] = {
-    "case1": RewardConfig("case1", 5, 5, 5, 5, 5),
-    "case2": RewardConfig("case2", 3, 4, 4, 0, 2),
-    "case3": RewardConfig("case3", 6, 4, 4, 0, 4),
-    "noncom": RewardConfig("noncom", 5, 5, 5, 5, 5, commands=False),
-}
-
-
 def reward_case(name: str) -> RewardConfig:
-    """The reward setting called `name` (case1, case2, case3, noncom)."""
-    if name not in REWARD_CASES:
-        raise ValueError(f"reward={name!r} is not a reward case: one of {sorted(REWARD_CASES)}")
-    return dataclasses.replace(REWARD_CASES[name])
+    """The reward setting called `name` (case1, case2, case3, noncom: paper Table III), as its
+    `conf/reward/<name>.yaml` gives it."""
+    path = CONF_DIR / "reward" / f"{name}.yaml"
+    if not path.is_file():
+        cases = sorted(p.stem for p in path.parent.glob("*.yaml"))
+        raise ValueError(f"reward={name!r} is not a reward case: one of {cases}")
+    values = OmegaConf.load(path)
+    values.pop("defaults", None)  # the schema it extends: RewardConfig itself
+    return to_config(RewardConfig, values, "reward")
 
 
 @dataclass
