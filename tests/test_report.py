@@ -1,13 +1,12 @@
 """lf-report on a small synthetic sweep: every file, the expected numbers, and missing runs said."""
 
-import csv
 import json
 import math
 from pathlib import Path
 
 import pytest
-import yaml
 from PIL import Image
+from sweeps import synthetic_run
 
 from lf_torchrl.report import main, report
 from lf_torchrl.results import holm, mean_ci, rank, share_interval, sign_test, welch
@@ -26,49 +25,12 @@ SWEEP = {
 }
 
 
-def _run(
-    sweep: Path, setting: str, seed: int, per_100k: int, leader: float, finished=True, evaluated=True, algo="maddpg"
-) -> Path:
-    run = sweep / f"{setting}_{algo}_seed{seed}"
-    run.mkdir(parents=True)
-    cfg = {"reward": {"name": setting}, "algo": {"name": algo}, "seed": seed, "curriculum": {"episodes": 5000}}
-    (run / "config.yaml").write_text(yaml.safe_dump(cfg))
-    with (run / "metrics.csv").open("w", newline="") as f:
-        w = csv.DictWriter(f, ["episodes", "eval_captures_per_episode"])
-        w.writeheader()
-        for i, ep in enumerate((2500, 5000, 7500, 10000)):
-            w.writerow({"episodes": ep, "eval_captures_per_episode": per_100k / 2000 * (i + 1) / 4})
-    if not finished:
-        return run
-    (run / "summary.json").write_text(json.dumps({"episodes": 10000, "wall_s": 100.0 * (seed + 1)}))
-    if not evaluated:
-        return run
-    per_episode = per_100k / 2000
-    path = {
-        "leader": [[0.1 * t, 0.0] for t in range(5)],
-        "prey": [[0.0, 0.1 * t] for t in range(5)],
-        "followers": [[[0.5, 0.1 * t], [-0.5, 0.1 * t], [0.0, -0.5]] for t in range(5)],
-        "sees": [[t > 2, False, True] for t in range(5)],
-    }
-    trained = {
-        "captures": per_100k,
-        "steps": 100_000,
-        "captures_per_episode": per_episode,
-        "leader_captures_per_episode": leader * per_episode,
-        "trajectories": [path],
-    }
-    random = {"captures": 50, "steps": 100_000, "captures_per_episode": 0.025, "leader_captures_per_episode": 0.01}
-    evaluation = {"trained": trained, "random": random, "trained_episodes": 10000, "eval_wall_s": 0.5}
-    (run / "eval.json").write_text(json.dumps(evaluation))
-    return run
-
-
 @pytest.fixture
 def sweep(tmp_path: Path) -> Path:
     for (setting, seed), (per_100k, leader) in SWEEP.items():
-        _run(tmp_path, setting, seed, per_100k, leader)
-    _run(tmp_path, "case2", 7, 5000, 0.0, finished=False)  # killed: must not be averaged
-    _run(tmp_path, "case3", 8, 5000, 0.0, evaluated=False)
+        synthetic_run(tmp_path, setting, seed, per_100k, leader)
+    synthetic_run(tmp_path, "case2", 7, 5000, 0.0, finished=False)  # killed: must not be averaged
+    synthetic_run(tmp_path, "case3", 8, 5000, 0.0, evaluated=False)
     return tmp_path
 
 
@@ -143,8 +105,8 @@ def test_the_rank_test_beside_welch() -> None:
 
 
 def test_a_single_seed_gives_no_test(tmp_path: Path) -> None:
-    _run(tmp_path, "case1", 0, 1000, 0.5)
-    _run(tmp_path, "noncom", 0, 300, 0.5)
+    synthetic_run(tmp_path, "case1", 0, 1000, 0.5)
+    synthetic_run(tmp_path, "noncom", 0, 300, 0.5)
     claims = {c["claim"]: c for c in report(tmp_path)["claims"]}
     assert not claims["case1 captures more than non-COM"]["holds"]
     assert "n/a (fewer than 2 seeds)" in (tmp_path / "results.md").read_text()
@@ -214,10 +176,10 @@ def test_analysis_section_and_figures(sweep: Path) -> None:
 
 def test_zero_capture_seeds_other_algos_and_stale_evaluations(tmp_path: Path) -> None:
     for seed, (per_100k, share) in enumerate([(0, 0.0), (0, 0.0), (1000, 0.9)]):
-        _run(tmp_path, "case2", seed, per_100k, share)
-    _run(tmp_path, "case3", 0, 800, 0.0)  # every capture is a follower's
-    _run(tmp_path, "case1", 0, 5000, 0.5, algo="iddpg")  # another algorithm: not in this report
-    stale = _run(tmp_path, "case1", 1, 5000, 0.5)
+        synthetic_run(tmp_path, "case2", seed, per_100k, share)
+    synthetic_run(tmp_path, "case3", 0, 800, 0.0)  # every capture is a follower's
+    synthetic_run(tmp_path, "case1", 0, 5000, 0.5, algo="iddpg")  # another algorithm: not in this report
+    stale = synthetic_run(tmp_path, "case1", 1, 5000, 0.5)
     meta = json.loads((stale / "eval.json").read_text())
     meta["trained_episodes"] = 5000  # evaluated from a checkpoint before the run finished
     (stale / "eval.json").write_text(json.dumps(meta))

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 import yaml
 from PIL import Image
-from test_report import _run
+from sweeps import synthetic_run
 
 from lf_torchrl.readings import own_tests
 from lf_torchrl.report import main
@@ -20,7 +20,7 @@ CASE1_LEADER_MOSTLY = 3
 
 def _reading_run(root: Path, reading: str, setting: str, seed: int, per_100k: int, leader: float, **kw) -> None:
     folder = root if reading == "paper" else root / reading
-    run = _run(folder, setting, seed, per_100k, leader, **kw)
+    run = synthetic_run(folder, setting, seed, per_100k, leader, **kw)
     cfg = yaml.safe_load((run / "config.yaml").read_text())
     cfg["reading"] = {"name": reading}
     (run / "config.yaml").write_text(yaml.safe_dump(cfg))
@@ -42,7 +42,7 @@ def _sweeps(tmp_path: Path) -> tuple[Path, Path]:
             _reading_run(sweep, "respawn_narrow", setting, seed, per + n - (300 if setting == "case2" else 0), 0.1)
         _reading_run(sweep, "prose_case3", "case3", seed, 2000 + n, 0.05)
         if seed < 2:
-            _run(sweep, "case1", seed, 500 + n, 0.02, algo="iddpg")  # the paper reading, decentralised critics
+            synthetic_run(sweep, "case1", seed, 500 + n, 0.02, algo="iddpg")  # the paper reading, decentralised critics
     _reading_run(sweep, "narrow_view", "case2", 9, 1, 0.0, finished=False)  # killed: named, not averaged
     return sweep, paper
 
@@ -90,8 +90,8 @@ def test_mappo_and_ippo_are_columns_of_their_own_against_the_paper_column(tmp_pa
     sweep, paper = _sweeps(tmp_path)
     for seed, n in enumerate((0, 40, -30, 10)):
         for setting in ("case1", "case2", "case3", "noncom"):
-            _run(sweep, setting, seed, 2000 + n, 0.7 if setting == "case1" else 0.2, algo="mappo")
-            _run(sweep, setting, seed, 1500 + n, 0.2, algo="ippo")
+            synthetic_run(sweep, setting, seed, 2000 + n, 0.7 if setting == "case1" else 0.2, algo="mappo")
+            synthetic_run(sweep, setting, seed, 1500 + n, 0.2, algo="ippo")
     out = sensitivity_report(sweep, paper)
     m = out["matrix"]
     assert list(m)[-3:] == ["iddpg", "mappo", "ippo"]
@@ -145,7 +145,7 @@ def test_the_grid_against_itself_when_the_sweep_retrains_the_paper_column(tmp_pa
     assert sensitivity_report(sweep, paper)["grid_against_itself"] is None  # the paper column is the grid's
     for seed, n in enumerate((0, 40, -30, 10)):
         for setting in ("case1", "case2", "case3", "noncom"):  # retrained: 100 more in case 1, the rest equal
-            _run(sweep / "paper", setting, seed, 1000 + n + (100 if setting == "case1" else 0), 0.05)
+            synthetic_run(sweep / "paper", setting, seed, 1000 + n + (100 if setting == "case1" else 0), 0.05)
     out = sensitivity_report(sweep, paper)
     assert all(paper not in r.parents for r in (Path(n) for n in out["problems"]))
     rows = {r["setting"]: r for r in out["grid_against_itself"]["rows"]}
@@ -169,7 +169,7 @@ def test_hydras_own_config_files_are_not_runs(tmp_path: Path, capsys) -> None:
 
     flat = tmp_path / "flat"
     for (setting, seed), (per_100k, leader) in SWEEP.items():
-        run = _run(flat, setting, seed, per_100k, leader)
+        run = synthetic_run(flat, setting, seed, per_100k, leader)
         (run / ".hydra").mkdir()
         (run / ".hydra" / "config.yaml").write_text((run / "config.yaml").read_text())
     main([f"sweep={flat}"])  # the paper's report, not the readings matrix
