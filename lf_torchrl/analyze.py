@@ -214,12 +214,12 @@ def analyze_run(run_dir: Path, games: int = 1000, seed: int = EVAL_SEED, overrid
     """analysis.json of one trained run (or policy file; `overrides`: env.* keys of another game)."""
     from omegaconf import OmegaConf
 
-    cfg, _, parts = load_trained(run_dir, "lf-analyze", overrides)
+    cfg, _, team = load_trained(run_dir, "lf-analyze", overrides)
     result = {"run": str(run_dir), "reward": cfg.reward.name, "seed": cfg.seed, "games": games}
     result["overrides"] = overrides or {}
 
     env = LeaderFollowerEnv(cfg.env, cfg.reward, 0, num_envs=games, device=cfg.device, seed=seed)
-    base_rollout = rollout(parts.algorithm.policy, env, seed)
+    base_rollout = rollout(team.policy, env, seed)
     base = captures_per_episode(base_rollout)
     interventions = {}
     for push in ("kept", "removed"):
@@ -228,7 +228,7 @@ def analyze_run(run_dir: Path, games: int = 1000, seed: int = EVAL_SEED, overrid
         env = LeaderFollowerEnv(env_cfg, cfg.reward, 0, num_envs=games, device=cfg.device, seed=seed)
         for mode in INTERVENTIONS:
             gen = torch.Generator(device=env.device).manual_seed(seed)
-            r = rollout(CommandIntervention(parts.algorithm.policy, mode, gen), env, seed)
+            r = rollout(CommandIntervention(team.policy, mode, gen), env, seed)
             interventions[f"{mode}/push_{push}"] = captures_per_episode(r) - base
     result["captures_per_episode"] = base
     result["intervention_change"] = interventions

@@ -25,8 +25,7 @@ from lf_torchrl import checkpoint
 from lf_torchrl.captures import RandomPolicy, capture_stats
 from lf_torchrl.cli import parse_args, user_errors
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
-from lf_torchrl.learner import build
-from lf_torchrl.policies import export, load_trained, output_path
+from lf_torchrl.policies import export, load_trained, output_path, untrained_team
 
 EVAL_SEED = 20_190_701  # the evaluation games: the same for every run and baseline
 
@@ -54,7 +53,7 @@ def video_run(
     cfg, _, trained = load_trained(run_dir, "lf-evaluate", overrides)
     env = LeaderFollowerEnv(cfg.env, cfg.reward, 0, num_envs=games, device=cfg.device, seed=seed)
     path = output_path(run_dir, "episodes.gif", overrides)
-    write_gif(path, trained.algorithm.policy, env, seed, f"{cfg.reward.name} seed {cfg.seed}", random)
+    write_gif(path, trained.policy, env, seed, f"{cfg.reward.name} seed {cfg.seed}", random)
     return path
 
 
@@ -63,7 +62,7 @@ def evaluate_run(
 ) -> dict:
     """eval.json of one run (or policy file): the trained greedy policy, random predators, the untrained actors."""
     cfg, payload, trained = load_trained(run_dir, "lf-evaluate", overrides)
-    untrained = build(cfg)  # seeded as the run was: its initial actors
+    untrained = untrained_team(cfg)  # seeded as the run was: its initial actors
     env = LeaderFollowerEnv(cfg.env, cfg.reward, 0, num_envs=episodes, device=cfg.device, seed=seed)
     start = time.perf_counter()
     result = {
@@ -74,13 +73,13 @@ def evaluate_run(
         "trained_episodes": payload["progress"]["frames"] // env.cfg.max_steps,
         "overrides": overrides or {},  # env.* keys of another game than the one trained in
         "eval_seed": seed,
-        "trained": capture_stats(trained.algorithm.policy, env, seed, record=record),
+        "trained": capture_stats(trained.policy, env, seed, record=record),
     }
     result["eval_wall_s"] = round(time.perf_counter() - start, 3)
     with torch.random.fork_rng(devices=[]):  # random actions from a fixed seed: the same baseline every time
         torch.manual_seed(seed)
         result["random"] = capture_stats(RandomPolicy(env), env, seed)
-    result["untrained"] = capture_stats(untrained.algorithm.policy, env, seed)
+    result["untrained"] = capture_stats(untrained.policy, env, seed)
     result["trained_over_random"] = result["trained"]["captures_per_episode"] / max(
         result["random"]["captures_per_episode"], 1e-9
     )

@@ -24,9 +24,9 @@ from omegaconf import DictConfig, OmegaConf
 
 from lf_torchrl import checkpoint
 from lf_torchrl.algorithms import ALGORITHMS
+from lf_torchrl.algorithms.base import Team
 from lf_torchrl.checkpoint import CheckpointError
-from lf_torchrl.config import runnable_here, saved_config
-from lf_torchrl.learner import Parts, build
+from lf_torchrl.config import make_env, runnable_here, saved_config
 
 KIND = "lf-torchrl policy"
 
@@ -79,16 +79,17 @@ def with_overrides(cfg: DictConfig, overrides: dict[str, str]) -> DictConfig:
 
 def load_trained(
     source: Path, tool: str = "lf-evaluate", overrides: dict[str, str] | None = None
-) -> tuple[DictConfig, dict, Parts]:
-    """The config, payload and parts (trained actors loaded) of a run dir or a policy file."""
+) -> tuple[DictConfig, dict, Team]:
+    """The config, payload and team (the trained actors alone: no critics, optimizers or buffers) of a run
+    dir or a policy file."""
     policy = is_policy_file(source)
     payload = read(source) if policy else checkpoint.load(source / checkpoint.CHECKPOINT)
     trained_cfg = saved_config(payload["config"])
     cfg = with_overrides(runnable_here(trained_cfg.copy(), tool), overrides or {})
-    cfg.experiment.eval_games = 1  # build() makes a small in-training eval env we do not use
-    trained = build(cfg)
-    state = trained.algorithm.actor_state()
-    weights = payload["actor"] if policy else trained.algorithm.actor_weights(payload)
+    algorithm = ALGORITHMS[cfg.algo.name]
+    trained = untrained_team(cfg)
+    state = trained.state()
+    weights = payload["actor"] if policy else algorithm.actor_weights(payload)
     missing = sorted(set(state) - set(weights))
     if missing:  # a file without some actor would leave it at its random start
         raise CheckpointError(f"{source}: no weights for {', '.join(missing)}: not a whole team")
@@ -99,8 +100,13 @@ def load_trained(
             if OmegaConf.select(trained_cfg, k) != OmegaConf.select(cfg, k)
         ]
         raise CheckpointError(f"{source}: its actors take another game shape ({'; '.join(diff) or 'weights differ'})")
-    trained.algorithm.load_actor(weights)
+    trained.load(weights)
     return cfg, payload, trained
+
+
+def untrained_team(cfg: DictConfig) -> Team:
+    """The actors a run of `cfg` starts from (its seed's first draws), alone."""
+    return ALGORITHMS[cfg.algo.name].team(cfg.algo, make_env(cfg, num_envs=1), [cfg.seed])
 
 
 def is_policy_file(source: Path) -> bool:

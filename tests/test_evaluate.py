@@ -104,9 +104,9 @@ def test_video_of_greedy_episodes(trained_run: Path) -> None:
     with Image.open(trained_run / "episodes.gif") as gif:
         assert gif.n_frames == 2 * 50  # two games of 50 steps, one after the other
         assert gif.size[0] > 1.5 * gif.size[1]  # trained and random side by side
-    cfg, _, parts = load_trained(trained_run)
+    cfg, _, team = load_trained(trained_run)
     env = LeaderFollowerEnv(cfg.env, cfg.reward, 0, num_envs=1, seed=3)
-    captions = write_gif(trained_run / "one.gif", parts.algorithm.policy, env, 3, "case1")
+    captions = write_gif(trained_run / "one.gif", team.policy, env, 3, "case1")
     assert len(captions) == 50 and captions[0].startswith("game 1/1, step  1  leader says ")
     assert all(any(f'"{c}"' in text for c in COMMANDS) for text in captions)  # the command in words
     assert captions[-1].split("captures: ")[1].startswith("leader ")
@@ -119,11 +119,11 @@ def test_block_videos_are_each_seeds_own_games(trained_run: Path) -> None:
     from lf_torchrl.evaluate import load_trained
     from lf_torchrl.video import block_videos, play
 
-    cfg, _, parts = load_trained(trained_run)
+    cfg, _, team = load_trained(trained_run)
     two = LeaderFollowerEnv(cfg.env, cfg.reward, 0, num_envs=3, seed=[5, 5])
-    clips = block_videos(parts.algorithm.policy, two, seed=7, games=2, size=64)
+    clips = block_videos(team.policy, two, seed=7, games=2, size=64)
     alone = LeaderFollowerEnv(cfg.env, cfg.reward, 0, num_envs=3, seed=5)
-    frames = torch.from_numpy(play(parts.algorithm.policy, alone, 7, 64, drawn=[0, 1])["frames"])  # [T, 2, H, W, 3]
+    frames = torch.from_numpy(play(team.policy, alone, 7, 64, drawn=[0, 1])["frames"])  # [T, 2, H, W, 3]
     expected = frames.permute(1, 0, 4, 2, 3).reshape(1, 2 * 50, 3, 64, 64)
     assert len(clips) == 2 and clips[0].dtype == torch.uint8
     assert torch.equal(clips[0], expected) and torch.equal(clips[1], expected)

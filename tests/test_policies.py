@@ -9,7 +9,8 @@ import torch
 
 from lf_torchrl import analyze, evaluate
 from lf_torchrl.checkpoint import CheckpointError
-from lf_torchrl.policies import load_trained, output_path, read
+from lf_torchrl.learner import build
+from lf_torchrl.policies import load_trained, output_path, read, untrained_team
 
 TRAINED_OVERRIDES = ("reward=case2",)  # the conftest trained_run: a case 2 team
 
@@ -21,6 +22,20 @@ def policy(trained_run: Path, tmp_path_factory) -> Path:
     evaluate.main([f"run={trained_run}", f"export={path}"])
     evaluate.main([f"run={path}", "episodes=30"])  # -> case2.eval.json, the file's own game
     return path
+
+
+@pytest.mark.parametrize("algo", ["maddpg", "iddpg", "mappo", "ippo"])
+def test_a_team_alone_is_the_actors_its_run_starts_from(algo: str) -> None:
+    """Evaluation builds the actors alone (no critics, targets, optimizers or buffers), with the weights the
+    whole algorithm draws for them first: the untrained baseline of eval.json is the run's own start."""
+    from runs import tiny_cfg
+
+    cfg = tiny_cfg(f"algo={algo}", "seed=3", "experiment.seeds=1")
+    whole = build(cfg).algorithm
+    start = whole.actor_weights(whole.state(0))
+    team = untrained_team(cfg).state()
+    assert team.keys() == start.keys() and all(torch.equal(team[k], start[k]) for k in start)
+    assert sum(p.numel() for p in untrained_team(cfg).actors.parameters()) == sum(v.numel() for v in start.values())
 
 
 def _one_error_line(capsys, call, message: str, tool: str = "lf-evaluate") -> None:

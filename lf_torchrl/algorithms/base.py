@@ -9,12 +9,14 @@ experiment's; an algorithm knows nothing of Hydra, files or loggers.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import torch
 from omegaconf import DictConfig
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
+from torch import nn
 
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 
@@ -23,6 +25,25 @@ ALGORITHMS: dict[str, type[Algorithm]] = {}
 
 class LearningError(RuntimeError):
     """Learning cannot go on (a non-finite loss, a collapsed policy): the run stops after a checkpoint."""
+
+
+@dataclass
+class Team:
+    """An algorithm's agents without their learning parts (critics, targets, optimizers, buffers): what
+    evaluation, analysis and videos play. `actors` holds the weights, keyed in a policy file as
+    `prefix` + its state-dict key (`Algorithm.actor_weights`)."""
+
+    policy: TensorDictModuleBase  # greedy under TorchRL's DETERMINISTIC exploration type
+    actors: nn.Module
+    prefix: str = ""
+
+    def state(self) -> dict[str, torch.Tensor]:
+        """The actors' weights, keyed as `Algorithm.actor_weights` keys them."""
+        return {self.prefix + k: v for k, v in self.actors.state_dict().items()}
+
+    def load(self, weights: dict[str, torch.Tensor]) -> None:
+        """Load `Algorithm.actor_weights`' output (a whole team of this game's shape)."""
+        self.actors.load_state_dict({k.removeprefix(self.prefix): v for k, v in weights.items()})
 
 
 def register(cls: type[Algorithm]) -> type[Algorithm]:
@@ -38,7 +59,8 @@ class Algorithm(ABC):
     exploration type); `generators`, one per seed; for an off-policy algorithm (`off_policy`), what a
     transition keeps (`stored_keys`), its buffer's size and the batches an update draws; `update`, one
     update of every seed from a batch [S, batch]; `scalars`, the per-seed numbers of an update for the
-    metrics; and each seed's learning state (`state`, `load_states`), as a run of that seed alone holds it.
+    metrics; each seed's learning state (`state`, `load_states`), as a run of that seed alone holds it; and
+    its actors alone (`team`, `actor_weights`): what a policy file holds and evaluation plays.
     """
 
     name: ClassVar[str]
@@ -68,19 +90,17 @@ class Algorithm(ABC):
     def load_states(self, states: list[dict[str, Any]]) -> None:
         """Load every seed's state (`state`'s output, one per seed, in order)."""
 
-    # What a policy file holds and evaluation loads: the actors' weights alone.
+    # What a policy file holds and evaluation plays: the actors alone.
     @classmethod
     @abstractmethod
     def actor_weights(cls, state: dict[str, Any]) -> dict[str, torch.Tensor]:
         """The actors' weights within a seed's state (`state(m)`, as a checkpoint holds it)."""
 
+    @classmethod
     @abstractmethod
-    def actor_state(self) -> dict[str, torch.Tensor]:
-        """The actors' weights now, keyed as `actor_weights` keys them."""
-
-    @abstractmethod
-    def load_actor(self, weights: dict[str, torch.Tensor]) -> None:
-        """Load `actor_weights`' output (a whole team of this game's shape)."""
+    def team(cls, cfg: DictConfig, env: LeaderFollowerEnv, seeds: list[int]) -> Team:
+        """The actors of `seeds` alone, with the weights a run of them starts from (what the algorithm's
+        own constructor draws first), and their policy."""
 
 
 def make_algorithm(cfg: DictConfig, env: LeaderFollowerEnv, seeds: list[int]) -> Algorithm:

@@ -19,7 +19,7 @@ from torchrl.objectives import SoftUpdate
 
 from lf_torchrl.agents.maddpg import MADDPGLoss, clip_grad_norm_per_agent
 from lf_torchrl.agents.models import Actors, Critics, JointLayout, Policy
-from lf_torchrl.algorithms.base import Algorithm, register
+from lf_torchrl.algorithms.base import Algorithm, Team, register
 from lf_torchrl.algorithms.stacking import member, member_optimizer, stack_members, stack_optimizers
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 
@@ -72,8 +72,8 @@ class MADDPG(Algorithm):
         # from that one, for everything random in learning: so a seed's numbers do not depend on its peers.
         init = [torch.Generator().manual_seed(s) for s in seeds]
         self.layout = JointLayout.of(env)
+        actors = self.actors(cfg, env, init)
         hidden = tuple(cfg.hidden)
-        actors = Actors(self.layout, hidden, cfg.share_follower_params, M, init).to(env.device)
         critics = Critics(self.layout, hidden, self.centralised, cfg.share_follower_params, M, init).to(env.device)
         self.generators = [
             torch.Generator(device=env.device).manual_seed(int(torch.randint(2**62, (), generator=g))) for g in init
@@ -132,13 +132,16 @@ class MADDPG(Algorithm):
     def actor_weights(cls, state: dict[str, Any]) -> dict[str, torch.Tensor]:
         return {k: v for k, v in state["loss"].items() if k.startswith(ACTOR)}
 
-    def actor_state(self) -> dict[str, torch.Tensor]:
-        return self.actor_weights({"loss": self.loss.state_dict()})
+    @staticmethod
+    def actors(cfg: DictConfig, env: LeaderFollowerEnv, init: list[torch.Generator]) -> Actors:
+        """Every seed's actors, drawn first from its weight generator (`init`: one a seed)."""
+        return Actors(JointLayout.of(env), tuple(cfg.hidden), cfg.share_follower_params, len(init), init).to(env.device)
 
-    def load_actor(self, weights: dict[str, torch.Tensor]) -> None:
-        state = self.loss.state_dict()
-        state.update(weights)
-        self.loss.load_state_dict(state)
+    @classmethod
+    def team(cls, cfg: DictConfig, env: LeaderFollowerEnv, seeds: list[int]) -> Team:
+        actors = cls.actors(cfg, env, [torch.Generator().manual_seed(s) for s in seeds])
+        noise = [torch.Generator(device=env.device).manual_seed(s) for s in seeds]  # exploring only; greedy draws none
+        return Team(Policy(actors, env.commands, cfg.noise_std, cfg.gumbel_tau, noise), actors, ACTOR)
 
 
 @register

@@ -30,7 +30,7 @@ from torchrl.objectives.value import GAE
 
 from lf_torchrl.agents.models import AgentEnsemble, JointLayout
 from lf_torchrl.agents.ppo import GROUPS, Params, PPOPolicy, Values, action_keys, heads, log_prob_key, log_probs
-from lf_torchrl.algorithms.base import Algorithm, LearningError, register
+from lf_torchrl.algorithms.base import Algorithm, LearningError, Team, register
 from lf_torchrl.algorithms.stacking import member, member_optimizer, stack_members, stack_optimizers
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 
@@ -103,7 +103,7 @@ class MAPPO(Algorithm):
         M = len(seeds)
         init = [torch.Generator().manual_seed(s) for s in seeds]  # weights; then each seed's learning generator
         self.layout = JointLayout.of(env)
-        self.params = Params(self.layout, cfg, M, init).to(env.device)
+        self.params = Params(self.layout, cfg, M, init).to(env.device)  # drawn first: `team` draws the same
         self.values = Values(self.layout, cfg, M, init).to(env.device)
         self.generators = [
             torch.Generator(device=env.device).manual_seed(int(torch.randint(2**62, (), generator=g))) for g in init
@@ -267,11 +267,11 @@ class MAPPO(Algorithm):
     def actor_weights(cls, state: dict[str, Any]) -> dict[str, torch.Tensor]:
         return dict(state["actor"])
 
-    def actor_state(self) -> dict[str, torch.Tensor]:
-        return self.params.state_dict()
-
-    def load_actor(self, weights: dict[str, torch.Tensor]) -> None:
-        self.params.load_state_dict(weights)
+    @classmethod
+    def team(cls, cfg: DictConfig, env: LeaderFollowerEnv, seeds: list[int]) -> Team:
+        params = Params(JointLayout.of(env), cfg, len(seeds), [torch.Generator().manual_seed(s) for s in seeds])
+        sampling = [torch.Generator(device=env.device).manual_seed(s) for s in seeds]  # exploring only
+        return Team(PPOPolicy(params.to(env.device), heads(env.commands), sampling), params)
 
 
 @register
