@@ -26,9 +26,8 @@ import numpy as np
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
-from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from lf_torchrl.captures import RandomPolicy
+from lf_torchrl.captures import RandomPolicy, captured, greedy_rollout
 from lf_torchrl.cli import parse_args, user_errors
 from lf_torchrl.env import prey as prey_rules
 from lf_torchrl.env.leader_follower import N_COMMANDS, LeaderFollowerEnv
@@ -80,28 +79,21 @@ class Rollout:
     sees: torch.Tensor  # [T, B, n] followers see the prey after each step
 
 
-@torch.no_grad()
 def rollout(policy: TensorDictModuleBase, env: LeaderFollowerEnv, seed: int) -> Rollout:
-    """One greedy episode of every game from a fixed seed, every step kept."""
-    env.set_seed(seed)
-    td = env.reset()
+    """One greedy episode of every game from a fixed seed (`captures.greedy_rollout`), every step kept."""
+    td = greedy_rollout(policy, env, seed).transpose(0, 1).contiguous()  # [T, B]: time first
     cmd_slice = env.observation_layout("followers").get("command")
-    rows: dict[str, list] = {k: [] for k in Rollout.__dataclass_fields__}
-    with set_exploration_type(ExplorationType.DETERMINISTIC):
-        for _ in range(env.cfg.max_steps):
-            rows["leader"].append(td["leader", "position"][:, 0])
-            rows["followers"].append(td["followers", "position"])
-            rows["prey"].append(td["prey_position"])
-            if cmd_slice is not None:
-                rows["heard"].append(td["followers", "observation"][:, 0, cmd_slice].argmax(-1))
-            td = policy(td)
-            if env.commands:
-                rows["sent"].append(td["leader", "command"][:, 0].argmax(-1))
-            rows["force"].append(td["followers", "action"].clamp(-1, 1))
-            td = env.step(td)["next"]
-            rows["caught"].append(torch.cat([td["leader", "captured"], td["followers", "captured"]], 1)[..., 0])
-            rows["sees"].append(td["followers", "sees_prey"][..., 0])
-    return Rollout(**{k: torch.stack(v).cpu() if v else None for k, v in rows.items()})
+    heard = None if cmd_slice is None else td["followers", "observation"][:, :, 0, cmd_slice].argmax(-1)
+    return Rollout(
+        leader=td["leader", "position"][:, :, 0].cpu(),
+        followers=td["followers", "position"].cpu(),
+        prey=td["prey_position"].cpu(),
+        sent=td["leader", "command"][:, :, 0].argmax(-1).cpu() if env.commands else None,
+        heard=None if heard is None else heard.cpu(),
+        force=td["followers", "action"].clamp(-1, 1).cpu(),
+        caught=captured(td).cpu(),
+        sees=td["next", "followers", "sees_prey"][..., 0].cpu(),
+    )
 
 
 def mutual_information(x: np.ndarray, y: np.ndarray) -> float:

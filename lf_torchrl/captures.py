@@ -1,5 +1,9 @@
 """Greedy play and what it counts: captures by capturer, sight of the prey, loci. Used by training
-(its in-training evaluation) and by `lf-evaluate` / `lf-analyze`, so it depends on the env only."""
+(its in-training evaluation) and by `lf-evaluate` / `lf-analyze`, so it depends on the env only.
+
+One rollout path: `greedy_rollout` plays every game with TorchRL's `env.rollout` into one TensorDict
+[games, steps]; the statistics here and lf-analyze's are reductions over it. (Videos draw each step
+from the env's live state, obstacles included, which no TensorDict carries: `video.play` steps itself.)"""
 
 from __future__ import annotations
 
@@ -38,7 +42,7 @@ def capture_stats(
     counts, seen, paths = _play(policy, env, seed, episodes, record)
     out = _summarize(counts, seen, env.cfg.max_steps)
     if record:
-        out["trajectories"] = _stack_paths(paths)
+        out["trajectories"] = paths
     return out
 
 
@@ -55,25 +59,31 @@ def block_capture_stats(
     ]
 
 
+@torch.no_grad()
+def greedy_rollout(
+    policy: TensorDictModuleBase, env: LeaderFollowerEnv, seed: int, episodes: int = 1
+) -> TensorDictBase:
+    """`episodes` greedy episodes of every game of `env` from a fixed seed, one after another: TorchRL's
+    rollout, [games, episodes * env.max_steps]; root keys hold each step's state and actions, "next" what
+    followed (captures, sight of the prey)."""
+    env.set_seed(seed)
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        return env.rollout(episodes * env.cfg.max_steps, policy, break_when_any_done=False)
+
+
+def captured(td: TensorDictBase) -> torch.Tensor:
+    """Captures after each step of a rollout, by capturer: [games, steps, 1 + n] (leader, followers)."""
+    return torch.cat([td["next", "leader", "captured"], td["next", "followers", "captured"]], -2)[..., 0]
+
+
 def _play(policy, env: LeaderFollowerEnv, seed: int, episodes: int, record: int):
     """Greedy episodes: captures [episodes, B, 1 + n] (leader, followers), steps seeing the prey [B, n], paths."""
-    env.set_seed(seed)
-    td = env.reset()
-    B, n, T = env.batch_size[0], env.n_followers, env.cfg.max_steps
-    per_episode = torch.zeros(episodes, B, 1 + n, device=env.device)
-    seen = torch.zeros(B, n, device=env.device)
-    paths = []
-    with set_exploration_type(ExplorationType.DETERMINISTIC):
-        for e in range(episodes):
-            for _ in range(T):
-                if e == 0 and record:
-                    paths.append(_snapshot(td, record))
-                td = env.step(policy(td))["next"]
-                per_episode[e, :, :1] += td["leader", "captured"][..., 0]
-                per_episode[e, :, 1:] += td["followers", "captured"][..., 0]
-                seen += td["followers", "sees_prey"][..., 0]
-            td = env.reset()
-    return per_episode.cpu(), seen.cpu(), paths
+    td = greedy_rollout(policy, env, seed, episodes)
+    T = env.cfg.max_steps
+    per_episode = captured(td).float().unflatten(1, (episodes, T)).sum(2).transpose(0, 1)  # [episodes, B, 1 + n]
+    seen = td["next", "followers", "sees_prey"][..., 0].float().sum(1)  # [B, n]
+    paths = _paths(td[:record, :T]) if record else []
+    return per_episode.contiguous().cpu(), seen.cpu(), paths
 
 
 def _summarize(per_episode: torch.Tensor, seen: torch.Tensor, T: int) -> dict:
@@ -98,16 +108,15 @@ def _summarize(per_episode: torch.Tensor, seen: torch.Tensor, T: int) -> dict:
     }
 
 
-def _snapshot(td: TensorDictBase, games: int) -> dict:
-    return {
-        "leader": td["leader", "position"][:games, 0].tolist(),
-        "followers": td["followers", "position"][:games].tolist(),
-        "prey": td["prey_position"][:games].tolist(),
-        "sees": td["followers", "sees_prey"][:games, :, 0].tolist(),
-    }
-
-
-def _stack_paths(paths: list[dict]) -> list[dict]:
-    """Per game: lists over time of leader [T, 2], followers [T, n, 2], prey [T, 2], sees [T, n]."""
-    games = len(paths[0]["prey"])
-    return [{k: [step[k][g] for step in paths] for k in paths[0]} for g in range(games)]
+def _paths(td: TensorDictBase) -> list[dict]:
+    """Per game of a rollout's first episode: lists over time of leader [T, 2], followers [T, n, 2], prey [T, 2],
+    sees [T, n] (positions before each step, sight of the prey as the step began)."""
+    return [
+        {
+            "leader": game["leader", "position"][:, 0].tolist(),
+            "followers": game["followers", "position"].tolist(),
+            "prey": game["prey_position"].tolist(),
+            "sees": game["followers", "sees_prey"][..., 0].tolist(),
+        }
+        for game in td.unbind(0)
+    ]
