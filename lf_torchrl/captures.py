@@ -2,8 +2,7 @@
 (its in-training evaluation) and by `lf-evaluate` / `lf-analyze`, so it depends on the env only.
 
 One rollout path: `greedy_rollout` plays every game with TorchRL's `env.rollout` into one TensorDict
-[games, steps]; the statistics here and lf-analyze's are reductions over it. (Videos draw each step
-from the env's live state, obstacles included, which no TensorDict carries: `video.play` steps itself.)"""
+[games, steps]; the statistics here, lf-analyze's and the videos' frames are reductions over it."""
 
 from __future__ import annotations
 
@@ -47,15 +46,15 @@ def capture_stats(
 
 
 @torch.no_grad()
-def block_capture_stats(
+def per_seed_capture_stats(
     policy: TensorDictModuleBase, env: LeaderFollowerEnv, seed: int, episodes: int = 1
 ) -> list[dict]:
-    """`capture_stats` of each block of games of a multi-seed env (one block per seed), in block order."""
+    """`capture_stats` of each seed's games of a population's env (seed-major), in seed order."""
     counts, seen, _ = _play(policy, env, seed, episodes, 0)
-    G = env.games_per_group
+    G = env.games_per_seed
     return [
-        _summarize(counts[:, g * G : (g + 1) * G], seen[g * G : (g + 1) * G], env.cfg.max_steps)
-        for g in range(env.groups)
+        _summarize(counts[:, m * G : (m + 1) * G], seen[m * G : (m + 1) * G], env.cfg.max_steps)
+        for m in range(env.n_seeds)
     ]
 
 

@@ -19,7 +19,7 @@ from tqdm import tqdm
 
 from lf_torchrl import checkpoint
 from lf_torchrl.agents.maddpg import PRECISIONS
-from lf_torchrl.captures import block_capture_stats
+from lf_torchrl.captures import per_seed_capture_stats
 from lf_torchrl.checkpoint import Progress
 from lf_torchrl.config import resolve_defaults, seed_config
 from lf_torchrl.cores import FreeCores
@@ -157,7 +157,7 @@ class Experiment:
                     row[key] = v
         every, policy, env = exp.eval_every_episodes, self.parts.algorithm.policy, self.parts.eval_env
         if every and (self.episodes // every > before // every or self.episodes >= exp.episodes):
-            for row, stats in zip(per_seed, block_capture_stats(policy, env, TRAIN_EVAL_SEED), strict=True):
+            for row, stats in zip(per_seed, per_seed_capture_stats(policy, env, TRAIN_EVAL_SEED), strict=True):
                 row.update({f"eval_{k}": stats[k] for k in EVAL_COLUMNS})
             log_eval_videos(self.cfg, self.loggers, policy, env, TRAIN_EVAL_SEED, progress.frames)
         for metrics, logger, row in zip(self.metrics, self.loggers, per_seed, strict=True):
@@ -170,7 +170,7 @@ class Experiment:
     def summaries(self, timers: dict[str, float]) -> list[dict]:
         """Each seed's summary.json, after its final greedy evaluation."""
         cfg, progress = self.cfg, self.progress
-        finals = block_capture_stats(self.parts.algorithm.policy, self.parts.eval_env, TRAIN_EVAL_SEED, episodes=1)
+        finals = per_seed_capture_stats(self.parts.algorithm.policy, self.parts.eval_env, TRAIN_EVAL_SEED, episodes=1)
         summaries = []
         for run_dir, seed, final in zip(self.run_dirs, self.seeds, finals, strict=True):
             summary = {

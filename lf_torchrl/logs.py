@@ -74,7 +74,7 @@ def log_eval_videos(
     `eval/episodes`), where the backend shows videos."""
     if cfg.logger.backend not in VIDEO_LOGGERS or not cfg.logger.video_games:
         return
-    from lf_torchrl.video import block_videos
+    from lf_torchrl.video import per_seed_videos
 
-    for logger, clip in zip(loggers, block_videos(policy, env, seed, cfg.logger.video_games), strict=True):
+    for logger, clip in zip(loggers, per_seed_videos(policy, env, seed, cfg.logger.video_games), strict=True):
         logger.log_video("eval/episodes", clip, step=step, fps=10)

@@ -125,8 +125,8 @@ def learn(parts: Parts, batch: TensorDictBase, progress: Progress, algo: DictCon
         progress.updates += 1
         return parts.algorithm.update(batch)
     M = len(parts.seeds)
-    blocks = batch.select(*parts.stored_keys).reshape(M, -1)  # seed m's games are block m
-    for buffer, block in zip(parts.buffers, blocks.unbind(0), strict=True):
+    per_seed = batch.select(*parts.stored_keys).reshape(M, -1)  # seed-major: row m is seed m's games
+    for buffer, block in zip(parts.buffers, per_seed.unbind(0), strict=True):
         buffer.extend(block)
     target = max(0, (progress.frames - algo.learning_starts) // algo.frames_per_update)
     due = target - progress.updates - progress.skipped_updates
@@ -193,7 +193,7 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | list[dict | None] | None:
     seeds, dirs = population(cfg), seed_dirs(run_dir, cfg)
     finish = finish_command(run_dir, len(seeds))
     results: dict[int, dict | None] = {}
-    groups: dict[int, list[tuple[int, Path, dict | None]]] = {}  # seeds at the same progress train together
+    by_progress: dict[int, list[tuple[int, Path, dict | None]]] = {}  # seeds at the same progress train together
     for seed, d in zip(seeds, dirs, strict=True):
         if (d / "summary.json").is_file() and cfg.resume == "auto":
             results[seed] = _finished(d, seed_config(cfg, seed))
@@ -204,17 +204,17 @@ def run(cfg: DictConfig, run_dir: Path) -> dict | list[dict | None] | None:
                 f"{ckpt} exists: pass resume=auto to continue it, or choose another hydra.run.dir"
             )
         payload = checkpoint.load(ckpt) if ckpt.is_file() else None
-        groups.setdefault(payload["progress"]["frames"] if payload else 0, []).append((seed, d, payload))
-    for members in groups.values():
-        payloads = [p for _, _, p in members]
+        by_progress.setdefault(payload["progress"]["frames"] if payload else 0, []).append((seed, d, payload))
+    for together in by_progress.values():
+        payloads = [p for _, _, p in together]
         out = train(
             cfg.copy(),
-            [d for _, d, _ in members],
-            [s for s, _, _ in members],
+            [d for _, d, _ in together],
+            [s for s, _, _ in together],
             resume_from=payloads if payloads[0] is not None else None,
             finish=finish,
         )
-        for i, (seed, _, _) in enumerate(members):
+        for i, (seed, _, _) in enumerate(together):
             results[seed] = None if out is None else out[i]
     ordered = [results[s] for s in seeds]
     return ordered[0] if len(seeds) == 1 else ordered

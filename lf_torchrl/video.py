@@ -14,46 +14,40 @@ from pathlib import Path
 import numpy as np
 import torch
 from tensordict.nn import TensorDictModuleBase
-from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from lf_torchrl.captures import RandomPolicy
+from lf_torchrl.captures import RandomPolicy, captured, greedy_rollout
 from lf_torchrl.env.leader_follower import COMMANDS, LeaderFollowerEnv
 
 
-@torch.no_grad()
 def play(
     policy: TensorDictModuleBase, env: LeaderFollowerEnv, seed: int, size: int, drawn: list[int] | None = None
 ) -> dict:
-    """Every game of `env` for one episode: frames [T, len(drawn), size, size, 3] of the games `drawn`
-    (default: all), the command sent and the running capture count of each predator at every step."""
-    env.set_seed(seed)
-    td = env.reset()
-    games, T = env.batch_size[0], env.cfg.max_steps
+    """Every game of `env` for one greedy episode (`captures.greedy_rollout`): frames [T, len(drawn), size,
+    size, 3] of the games `drawn` (default: all) after each step, the command sent and the running capture
+    count of each predator at every step."""
+    td = greedy_rollout(policy, env, seed)  # [games, T]
+    after = td["next"]
+    parts = [after["leader", "position"], after["followers", "position"], after["prey_position"].unsqueeze(-2)]
+    if (obstacles := after.get("obstacle_position", None)) is not None:
+        parts.append(obstacles)
+    pos = torch.cat(parts, -2).cpu().numpy()  # [games, T, entities, 2]
+    games, T = pos.shape[:2]
     drawn = list(range(games)) if drawn is None else drawn
-    frames, commands, counts = [], [], []
-    running = torch.zeros(games, env.n_predators)
-    with set_exploration_type(ExplorationType.DETERMINISTIC):
-        for _ in range(T):
-            td = policy(td)
-            sent = td["leader", "command"][:, 0].argmax(-1).tolist() if env.commands else [None] * games
-            td = env.step(td)["next"]
-            captured = torch.cat([td["leader", "captured"], td["followers", "captured"]], 1)[..., 0]
-            running += captured.cpu().float()
-            frames.append(np.stack([env.render(g, size) for g in drawn]))
-            commands.append(sent)
-            counts.append(running.clone().int().tolist())
-    return {"frames": np.stack(frames), "commands": commands, "counts": counts}
+    frames = np.stack([np.stack([env.draw(pos[g, t], size) for g in drawn]) for t in range(T)])
+    sent = td["leader", "command"][:, :, 0].argmax(-1).T.tolist() if env.commands else [[None] * games] * T
+    running = captured(td).int().cumsum(1).transpose(0, 1).tolist()  # [T][games][predators]
+    return {"frames": frames, "commands": sent, "counts": running}
 
 
-def block_videos(
+def per_seed_videos(
     policy: TensorDictModuleBase, env: LeaderFollowerEnv, seed: int, games: int, size: int = 128
 ) -> list[torch.Tensor]:
-    """For each block (seed) of `env`: its first `games` greedy games one after another, as the uint8
+    """For each seed of `env`: its first `games` greedy games one after another, as the uint8
     video [1, T * games, 3, size, size] that TorchRL's `Logger.log_video` takes."""
-    k, G = min(games, env.games_per_group), env.games_per_group
-    frames = play(policy, env, seed, size, [b * G + g for b in range(env.groups) for g in range(k)])["frames"]
+    k, G = min(games, env.games_per_seed), env.games_per_seed
+    frames = play(policy, env, seed, size, [b * G + g for b in range(env.n_seeds) for g in range(k)])["frames"]
     T = frames.shape[0]
-    clips = frames.reshape(T, env.groups, k, size, size, 3).transpose(1, 2, 0, 5, 3, 4)  # [blocks, k, T, 3, H, W]
+    clips = frames.reshape(T, env.n_seeds, k, size, size, 3).transpose(1, 2, 0, 5, 3, 4)  # [seeds, k, T, 3, H, W]
     return [torch.from_numpy(np.ascontiguousarray(c.reshape(1, k * T, 3, size, size))) for c in clips]
 
 

@@ -117,11 +117,11 @@ def test_block_videos_are_each_seeds_own_games(trained_run: Path) -> None:
     """The in-training video of each block of a two-seed env: its first games, one after another, frame
     for frame those of the same games played alone."""
     from lf_torchrl.evaluate import load_trained
-    from lf_torchrl.video import block_videos, play
+    from lf_torchrl.video import per_seed_videos, play
 
     cfg, _, team = load_trained(trained_run)
     two = LeaderFollowerEnv(cfg.env, cfg.reward, 0, num_envs=3, seed=[5, 5])
-    clips = block_videos(team.policy, two, seed=7, games=2, size=64)
+    clips = per_seed_videos(team.policy, two, seed=7, games=2, size=64)
     alone = LeaderFollowerEnv(cfg.env, cfg.reward, 0, num_envs=3, seed=5)
     frames = torch.from_numpy(play(team.policy, alone, 7, 64, drawn=[0, 1])["frames"])  # [T, 2, H, W, 3]
     expected = frames.permute(1, 0, 4, 2, 3).reshape(1, 2 * 50, 3, 64, 64)

@@ -107,11 +107,11 @@ def test_the_first_reset_after_a_loaded_game_state_continues_it() -> None:
     assert not torch.equal(other.positions, env.positions)
 
 
-def test_member_slices_round_trip() -> None:
+def test_seed_slices_round_trip() -> None:
     state = {"w": torch.arange(12.0).view(6, 2), "b": torch.arange(6.0).view(6, 1, 1)}
-    parts = [stacking.member(state, m, 3) for m in range(3)]
+    parts = [stacking.seed_slice(state, m, 3) for m in range(3)]
     assert parts[1]["w"].tolist() == [[4.0, 5.0], [6.0, 7.0]]
-    back = stacking.stack_members(parts)
+    back = stacking.stack_seeds(parts)
     assert all(torch.equal(back[k], state[k]) for k in state)
 
 

@@ -157,6 +157,19 @@ def test_seeds_trained_together_equal_seeds_trained_alone(tmp_path: Path, name: 
         assert torch.allclose(a[key], b[key], atol=1e-5), key
 
 
+@pytest.mark.parametrize("name", ["mappo", "ippo"])
+def test_non_com_trains_a_leader_with_no_command_and_a_population_equals_its_seeds(tmp_path: Path, name: str) -> None:
+    """Under non-COM the leader's head is its force alone (no composite distribution, no command)."""
+    algo = _algorithm(f"algo={name}", "reward=noncom")
+    assert ("leader", "command") not in algo.policy(build(tiny_cfg(f"algo={name}", "reward=noncom")).env.reset())
+    together = run(tiny_cfg(f"algo={name}", "reward=noncom", "experiment.seeds=2"), tmp_path / "pop" / "run_seed0")
+    alone = run(tiny_cfg(f"algo={name}", "reward=noncom", "seed=1"), tmp_path / "alone")
+    assert together[1]["final_eval"]["captures"] == alone["final_eval"]["captures"]
+    rows = metric_rows(tmp_path / "alone")
+    assert all(math.isfinite(float(r["loss_objective_leader"])) for r in rows) and "entropy_command" not in rows[-1]
+    assert evaluate_run(tmp_path / "alone", episodes=8, record=0)["trained"]["captures"] >= 0
+
+
 def test_resume_is_bit_identical(tmp_path: Path) -> None:
     straight = run(tiny_cfg("algo=mappo"), tmp_path / "straight")
     assert run(tiny_cfg("algo=mappo", "experiment.stop_after_batches=3"), tmp_path / "stopped") is None

@@ -29,10 +29,10 @@ PRECISIONS = ("fp32", "bf16")
 class MADDPGLoss(LossModule):
     """Critic and actor losses of every predator from one replay batch; per-agent values in the output.
 
-    With `members` M > 1 (seeds trained together) the batch is [M, B], member m's transitions only, and
-    every member is its own MADDPG: its critics see only its own agents, and since the losses are summed,
-    no member's loss reaches another's weights. `precision="bf16"` runs the networks' matmuls under
-    bf16 autocast; weights, targets and losses stay fp32. `generators` (one per member) draw the
+    With `n_seeds` M > 1 (seeds trained together) the batch is [M, B], seed m's transitions only, and
+    every seed is its own MADDPG: its critics see only its own agents, and since the losses are summed,
+    no seed's loss reaches another's weights. `precision="bf16"` runs the networks' matmuls under
+    bf16 autocast; weights, targets and losses stay fp32. `generators` (one per seed) draw the
     Gumbel noise; None uses torch's global generator.
     """
 
@@ -59,7 +59,7 @@ class MADDPGLoss(LossModule):
         if precision not in PRECISIONS:
             raise ValueError(f"algo.precision={precision!r} is not allowed: one of {PRECISIONS}")
         self.layout: JointLayout = actors.layout
-        self.members = actors.members
+        self.n_seeds = actors.n_seeds
         self.commands = self.layout.act_dims[0] > self.layout.act_dims[1]
         self.centralised, self.gamma, self.actor_reg, self.gumbel_tau = centralised, gamma, actor_reg, gumbel_tau
         self.precision, self.generators = precision, generators
@@ -70,10 +70,10 @@ class MADDPGLoss(LossModule):
         own = torch.zeros(layout.n_agents, layout.max_act, dtype=torch.bool)  # outputs each agent really uses
         for a, width in enumerate(layout.act_dims):
             own[a, :width] = True
-        self.register_buffer("own_outputs", own.unsqueeze(1).repeat(self.members, 1, 1), persistent=False)
+        self.register_buffer("own_outputs", own.unsqueeze(1).repeat(self.n_seeds, 1, 1), persistent=False)
 
     def actor_parameters(self) -> list[torch.nn.Parameter]:
-        """The trainable tensors of every actor (ensembles: row m * A + a is member m's agent a)."""
+        """The trainable tensors of every actor (ensembles: row m * A + a is seed m's agent a)."""
         return [p for p in self.actor_params.values(True, True) if p.requires_grad]
 
     def critic_parameters(self) -> list[torch.nn.Parameter]:
@@ -92,7 +92,7 @@ class MADDPGLoss(LossModule):
         return torch.cat([leader, followers], -2).transpose(1, 2)
 
     def _critic_inputs(self, td: TensorDictBase, padded: torch.Tensor) -> torch.Tensor:
-        """What each Q_i observes: its member's joint observation [M, B, joint_obs] (MADDPG) or its own [M*A, B, D]."""
+        """What each Q_i observes: its seed's joint observation [M, B, joint_obs] (MADDPG) or its own [M*A, B, D]."""
         return joint_obs(td) if self.centralised else padded
 
     def _critic_actions(self, actions: torch.Tensor) -> torch.Tensor:
@@ -106,7 +106,7 @@ class MADDPGLoss(LossModule):
     # ---------------------------------------------------------------- the losses
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
-        if td.batch_dims == 1:  # one member's batch [B]
+        if td.batch_dims == 1:  # one seed's batch [B]
             td = td.unsqueeze(0)
         layout, A, tau, gens = self.layout, self.layout.n_agents, self.gumbel_tau, self.generators
         obs, next_obs = padded_obs(td, layout), padded_obs(td.get("next"), layout)  # [M * A, B, max_obs]
@@ -146,7 +146,7 @@ class MADDPGLoss(LossModule):
                 "critic_loss_per_agent": critic_loss,
                 "actor_loss_per_agent": actor_loss,
                 "q_mean": q.detach().mean(),
-                "q_mean_per_member": q.detach().unflatten(0, (-1, A)).mean((1, 2, 3)),
+                "q_mean_per_seed": q.detach().unflatten(0, (-1, A)).mean((1, 2, 3)),
             },
             batch_size=[],
         )

@@ -26,13 +26,13 @@ FORCE = 2  # the force head: (x, y) before tanh
 
 
 class AgentEnsemble(nn.Module):
-    """`members` x `n_agents` independent MLPs (ReLU) evaluated together: [M * A, B, in] -> [M * A, B, out].
+    """`n_seeds` x `n_agents` independent MLPs (ReLU) evaluated together: [M * A, B, in] -> [M * A, B, out].
 
-    A member is one seed's whole team (see `experiment.seeds`); rows are member-major (row m * A + a is
-    agent a of member m). `slots[a]` names the parameter set agent a uses within a member, so agents can
+    The ensemble holds every seed's whole team (see `experiment.seeds`); rows are seed-major (row m * A + a is
+    agent a of seed m). `slots[a]` names the parameter set agent a uses within a seed, so agents can
     share one network (followers with `share_follower_params`) while the batch layout stays per agent.
     Member m's weights are drawn from `generators[m]` (the global generator when None), in the order a
-    single-member ensemble draws them, so a member equals the one-seed ensemble of its seed.
+    one-seed ensemble draws them, so a seed equals the one-seed ensemble of its seed.
     """
 
     def __init__(
@@ -41,22 +41,22 @@ class AgentEnsemble(nn.Module):
         in_dim: int,
         out_dim: int,
         hidden: tuple[int, ...] = (64, 64),
-        members: int = 1,
+        n_seeds: int = 1,
         generators: list[torch.Generator] | None = None,
     ) -> None:
         super().__init__()
         n_slots = max(slots) + 1
-        self.members, self.n_slots = members, n_slots
+        self.n_seeds, self.n_slots = n_seeds, n_slots
         self.slots = list(slots)  # a plain list: a buffer would land in the loss's (per-seed sliced) state dict
         self.shared = n_slots < len(slots)
-        gens = generators if generators is not None else [None] * members
+        gens = generators if generators is not None else [None] * n_seeds
         dims = [in_dim, *hidden, out_dim]
         self.weights = nn.ParameterList()
         self.biases = nn.ParameterList()
         for fan_in, fan_out in itertools.pairwise(dims):
             bound = 1.0 / math.sqrt(fan_in)  # nn.Linear's default init
-            w = torch.empty(members, n_slots, fan_in, fan_out)
-            b = torch.empty(members, n_slots, 1, fan_out)
+            w = torch.empty(n_seeds, n_slots, fan_in, fan_out)
+            b = torch.empty(n_seeds, n_slots, 1, fan_out)
             for m, g in enumerate(gens):
                 w[m].uniform_(-bound, bound, generator=g)
                 b[m].uniform_(-bound, bound, generator=g)
@@ -67,7 +67,7 @@ class AgentEnsemble(nn.Module):
         """Weight [M * A, in, out] and bias [M * A, 1, out] of layer `i`, one slice per agent."""
         w, b = self.weights[i], self.biases[i]
         if self.shared:
-            M = self.members
+            M = self.n_seeds
             w, b = (
                 w.unflatten(0, (M, -1))[:, self.slots].flatten(0, 1),
                 b.unflatten(0, (M, -1))[:, self.slots].flatten(0, 1),
@@ -144,7 +144,7 @@ def agent_slots(n_agents: int, share_follower_params: bool) -> list[int]:
 
 
 class Actors(nn.Module):
-    """Every predator's actor, for `members` seeds: padded observations [M * A, B, max_obs] -> raw [M * A, B, max_act].
+    """Every predator's actor, for `n_seeds` seeds: padded observations [M * A, B, max_obs] -> raw [M * A, B, max_act].
 
     Raw outputs are pre-activations: force (2, through tanh) and, for the leader, command logits (7).
     """
@@ -154,22 +154,22 @@ class Actors(nn.Module):
         layout: JointLayout,
         hidden: tuple[int, ...],
         share_follower_params: bool,
-        members: int = 1,
+        n_seeds: int = 1,
         generators: list[torch.Generator] | None = None,
     ) -> None:
         super().__init__()
-        self.layout, self.members = layout, members
+        self.layout, self.n_seeds = layout, n_seeds
         slots = agent_slots(layout.n_agents, share_follower_params)
-        self.net = AgentEnsemble(slots, layout.max_obs, layout.max_act, hidden, members, generators)
+        self.net = AgentEnsemble(slots, layout.max_obs, layout.max_act, hidden, n_seeds, generators)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         return self.net(obs)
 
 
 class Critics(nn.Module):
-    """Every predator's Q(o, a), for `members` seeds: observations and actions in, [M * A, B, 1] out.
+    """Every predator's Q(o, a), for `n_seeds` seeds: observations and actions in, [M * A, B, 1] out.
 
-    MADDPG (`centralised`): every Q_i sees its member's joint observation and joint action; IDDPG: its own.
+    MADDPG (`centralised`): every Q_i sees its seed's joint observation and joint action; IDDPG: its own.
     The first layer is split into an observation part and an action part, so the update computes
     the observation part once and reuses it for the actor's pass, where only the actions change.
     """
@@ -180,15 +180,15 @@ class Critics(nn.Module):
         hidden: tuple[int, ...],
         centralised: bool,
         share_follower_params: bool,
-        members: int = 1,
+        n_seeds: int = 1,
         generators: list[torch.Generator] | None = None,
     ) -> None:
         super().__init__()
-        self.members, self.n_agents = members, layout.n_agents
+        self.n_seeds, self.n_agents = n_seeds, layout.n_agents
         self.obs_dim = layout.joint_obs if centralised else layout.max_obs
         act_dim = layout.joint_act if centralised else layout.max_act
         slots = agent_slots(layout.n_agents, share_follower_params)
-        self.net = AgentEnsemble(slots, self.obs_dim + act_dim, 1, hidden, members, generators)
+        self.net = AgentEnsemble(slots, self.obs_dim + act_dim, 1, hidden, n_seeds, generators)
 
     def observe(self, obs: torch.Tensor) -> torch.Tensor:
         """First-layer pre-activation of the observations, bias in: [M, B, D] (joint) or [M*A, B, D] -> [M*A, B, H]."""
@@ -196,7 +196,7 @@ class Critics(nn.Module):
         w = w[:, : self.obs_dim]
         if obs.shape[0] == w.shape[0]:  # one input per agent (IDDPG)
             return torch.baddbmm(b, obs, w)
-        M, A = self.members, self.n_agents  # the joint view: every agent of a member reads the same input
+        M, A = self.n_seeds, self.n_agents  # the joint view: every agent of a seed reads the same input
         return (obs.unsqueeze(1) @ w.unflatten(0, (M, A))).flatten(0, 1) + b
 
     def forward(self, observed: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
@@ -205,10 +205,10 @@ class Critics(nn.Module):
         return self.net(torch.baddbmm(observed, actions, w[:, self.obs_dim :]), start=1)
 
 
-def padded_obs(td: TensorDictBase, layout: JointLayout, members: int = 1) -> torch.Tensor:
+def padded_obs(td: TensorDictBase, layout: JointLayout, n_seeds: int = 1) -> torch.Tensor:
     """Observations of every agent, zero-padded to the widest: [M * A, B, max_obs].
 
-    `td` has batch [M, B], or [M * B] (a collector's flat batch, member-major) with `members` given.
+    `td` has batch [M, B], or [M * B] (a collector's flat batch, seed-major) with `n_seeds` given.
     """
     leader = td.get(("leader", "observation"))  # [.., 1, D_L]
     followers = td.get(("followers", "observation"))  # [.., n, D_F]
@@ -216,7 +216,7 @@ def padded_obs(td: TensorDictBase, layout: JointLayout, members: int = 1) -> tor
     obs = torch.cat(
         [F.pad(leader, (0, width - leader.shape[-1])), F.pad(followers, (0, width - followers.shape[-1]))], -2
     )
-    obs = obs.reshape(members, -1, *obs.shape[-2:]) if obs.dim() == 3 else obs  # [M, B, A, max_obs]
+    obs = obs.reshape(n_seeds, -1, *obs.shape[-2:]) if obs.dim() == 3 else obs  # [M, B, A, max_obs]
     return obs.transpose(1, 2).flatten(0, 1)
 
 
@@ -242,7 +242,7 @@ def draw(
     generators: list[torch.Generator] | None,
     like: torch.Tensor,
 ) -> torch.Tensor:
-    """`sample` (torch.rand / torch.randn) of [M, *shape], member m from `generators[m]` (all global when None)."""
+    """`sample` (torch.rand / torch.randn) of [M, *shape], seed m from `generators[m]` (all global when None)."""
     kw = {"device": like.device, "dtype": like.dtype}
     if generators is None:
         return sample(shape, **kw)
@@ -257,7 +257,7 @@ def act(
     tau: float,
     generators: list[torch.Generator] | None = None,
 ) -> torch.Tensor:
-    """Raw outputs [M * A, B, max_act] -> every member's joint action [M, B, joint_act] (`JointLayout` order).
+    """Raw outputs [M * A, B, max_act] -> every seed's joint action [M, B, joint_act] (`JointLayout` order).
 
     mode "explore": force tanh + Gaussian noise (clipped to [-1, 1]), command Gumbel-softmax with a
     hard one-hot forward and a soft gradient (straight-through); "train": the same without force noise,
@@ -298,8 +298,8 @@ class Policy(TensorDictModuleBase):
     """The predators' joint policy for collectors and evaluation: observations in, env actions out.
 
     It explores (Gaussian force noise, Gumbel command) under TorchRL's RANDOM exploration type, the
-    collector's default, and acts greedily (tanh, argmax) under DETERMINISTIC. With M members (seeds)
-    the env's batch is M blocks of games, member-major; block m is played by member m's actors and
+    collector's default, and acts greedily (tanh, argmax) under DETERMINISTIC. With M n_seeds (seeds)
+    the env's batch is M blocks of games, seed-major; block m is played by seed m's actors and
     explores with `generators[m]`.
     """
 
@@ -318,7 +318,7 @@ class Policy(TensorDictModuleBase):
         self.out_keys = [("leader", "action"), ("followers", "action")] + ([("leader", "command")] if commands else [])
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
-        layout, M = self.actors.layout, self.actors.members
+        layout, M = self.actors.layout, self.actors.n_seeds
         mode = "greedy" if exploration_type() in (ExplorationType.DETERMINISTIC, ExplorationType.MODE) else "explore"
         raw = self.actors(padded_obs(td, layout, M))
         joint = act(raw, layout, mode, self.noise_std, self.gumbel_tau, self.generators).flatten(0, 1)  # [M * B, joint]

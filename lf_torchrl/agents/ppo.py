@@ -34,17 +34,17 @@ class Params(nn.Module):
     """Every agent's distribution parameters from its observation, all seeds in one ensemble pass: writes
     ("params", group, "action", "loc" | "scale") and ("params", "leader", "command", "logits")."""
 
-    def __init__(self, layout: JointLayout, cfg: DictConfig, members: int, generators: list) -> None:
+    def __init__(self, layout: JointLayout, cfg: DictConfig, n_seeds: int, generators: list) -> None:
         super().__init__()
-        self.layout, self.members = layout, members
+        self.layout, self.n_seeds = layout, n_seeds
         self.commands = layout.act_dims[0] > FORCE
         out = 2 * FORCE + (N_COMMANDS if self.commands else 0)  # loc, scale, command logits (leader only)
         slots = agent_slots(layout.n_agents, cfg.share_follower_params)
-        self.net = AgentEnsemble(slots, layout.max_obs, out, tuple(cfg.hidden), members, generators)
+        self.net = AgentEnsemble(slots, layout.max_obs, out, tuple(cfg.hidden), n_seeds, generators)
         self.scale = biased_softplus(1.0)  # TorchRL's NormalParamExtractor mapping: scale 1 at 0, above 0.01
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
-        M, A = self.members, self.layout.n_agents
+        M, A = self.n_seeds, self.layout.n_agents
         raw = self.net(padded_obs(td, self.layout, M))  # [M * A, N, out]
         raw = raw.float().unflatten(0, (M, A)).transpose(1, 2).reshape(*td.batch_size, A, -1)  # [.., A, out]
         loc, scale = raw[..., :FORCE], self.scale(raw[..., FORCE : 2 * FORCE])
@@ -59,10 +59,9 @@ class Params(nn.Module):
 
 
 def heads(commands: bool) -> dict[str, ProbabilisticTensorDictModule]:
-    """Each group's distribution over its actions, from the parameters `Params` wrote."""
-    leader = {("leader", "action"): TanhNormal}
-    if commands:
-        leader[("leader", "command")] = OneHotCategorical
+    """Each group's distribution over its actions, from the parameters `Params` wrote: the leader's force and
+    command as one composite distribution (one log-prob per head), or its force alone under non-COM."""
+    leader = {("leader", "action"): TanhNormal, ("leader", "command"): OneHotCategorical}
     return {
         "leader": ProbabilisticTensorDictModule(
             in_keys=["params"],
@@ -70,32 +69,36 @@ def heads(commands: bool) -> dict[str, ProbabilisticTensorDictModule]:
             distribution_class=CompositeDistribution,
             distribution_kwargs={"distribution_map": leader},
             return_log_prob=True,
-        ),
-        "followers": ProbabilisticTensorDictModule(
-            in_keys={
-                "loc": ("params", "followers", "action", "loc"),
-                "scale": ("params", "followers", "action", "scale"),
-            },
-            out_keys=[("followers", "action")],
-            distribution_class=TanhNormal,
-            return_log_prob=True,
-        ),
+        )
+        if commands
+        else force_head("leader"),
+        "followers": force_head("followers"),
     }
+
+
+def force_head(group: str) -> ProbabilisticTensorDictModule:
+    """A group's TanhNormal force, from ("params", group, "action", "loc" | "scale")."""
+    return ProbabilisticTensorDictModule(
+        in_keys={"loc": ("params", group, "action", "loc"), "scale": ("params", group, "action", "scale")},
+        out_keys=[(group, "action")],
+        distribution_class=TanhNormal,
+        return_log_prob=True,
+    )
 
 
 class Values(nn.Module):
     """Every agent's V, all seeds in one ensemble pass: [.., A, 1] from the joint (MAPPO) or own (IPPO) view."""
 
-    def __init__(self, layout: JointLayout, cfg: DictConfig, members: int, generators: list) -> None:
+    def __init__(self, layout: JointLayout, cfg: DictConfig, n_seeds: int, generators: list) -> None:
         super().__init__()
-        self.layout, self.members, self.centralised = layout, members, cfg.centralised
+        self.layout, self.n_seeds, self.centralised = layout, n_seeds, cfg.centralised
         in_dim = layout.joint_obs if cfg.centralised else layout.max_obs
         slots = agent_slots(layout.n_agents, cfg.share_follower_params)
-        self.net = AgentEnsemble(slots, in_dim, 1, tuple(cfg.hidden), members, generators)
+        self.net = AgentEnsemble(slots, in_dim, 1, tuple(cfg.hidden), n_seeds, generators)
 
     def forward(self, td: TensorDictBase) -> torch.Tensor:
         """`td` [M, N] -> V [M, N, A, 1]."""
-        M, A = self.members, self.layout.n_agents
+        M, A = self.n_seeds, self.layout.n_agents
         if self.centralised:  # every agent's first layer reads the same joint observation: one bmm a seed
             w, b = self.net.layer(0)  # [M * A, J, H], [M * A, 1, H]
             J, H = w.shape[1:]
@@ -140,7 +143,7 @@ class PPOPolicy(TensorDictModuleBase):
     def forward(self, td: TensorDictBase) -> TensorDictBase:
         self.params(td)
         greedy = exploration_type() in (ExplorationType.DETERMINISTIC, ExplorationType.MODE)
-        M = self.params.members
+        M = self.params.n_seeds
         for group, head in self.heads.items():
             if greedy:
                 with set_composite_lp_aggregate(False):

@@ -20,7 +20,7 @@ from torchrl.objectives import SoftUpdate
 from lf_torchrl.agents.maddpg import MADDPGLoss, clip_grad_norm_per_agent
 from lf_torchrl.agents.models import Actors, Critics, JointLayout, Policy
 from lf_torchrl.algorithms.base import Algorithm, Team, register
-from lf_torchrl.algorithms.stacking import member, member_optimizer, stack_members, stack_optimizers
+from lf_torchrl.algorithms.stacking import seed_optimizer, seed_slice, stack_optimizers, stack_seeds
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 
 ACTOR = "actor_params."  # the loss's state-dict prefix of the actors' weights (targets excluded)
@@ -112,19 +112,19 @@ class MADDPG(Algorithm):
         return {
             "loss_critic": losses["critic_loss_per_agent"].detach().view(M, A).sum(1).tolist(),
             "loss_actor": losses["actor_loss_per_agent"].detach().view(M, A).sum(1).tolist(),
-            "q_mean": losses["q_mean_per_member"].tolist(),
+            "q_mean": losses["q_mean_per_seed"].tolist(),
         }
 
     def state(self, m: int) -> dict[str, Any]:
         M = len(self.seeds)
         return {
-            "loss": member(self.loss.state_dict(), m, M),
-            "actor_opt": member_optimizer(self.actor_opt.state_dict(), m, M),
-            "critic_opt": member_optimizer(self.critic_opt.state_dict(), m, M),
+            "loss": seed_slice(self.loss.state_dict(), m, M),
+            "actor_opt": seed_optimizer(self.actor_opt.state_dict(), m, M),
+            "critic_opt": seed_optimizer(self.critic_opt.state_dict(), m, M),
         }
 
     def load_states(self, states: list[dict[str, Any]]) -> None:
-        self.loss.load_state_dict(stack_members([s["loss"] for s in states]))
+        self.loss.load_state_dict(stack_seeds([s["loss"] for s in states]))
         self.actor_opt.load_state_dict(stack_optimizers([s["actor_opt"] for s in states]))
         self.critic_opt.load_state_dict(stack_optimizers([s["critic_opt"] for s in states]))
 

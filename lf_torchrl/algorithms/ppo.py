@@ -31,7 +31,7 @@ from torchrl.objectives.value import GAE
 from lf_torchrl.agents.models import AgentEnsemble, JointLayout
 from lf_torchrl.agents.ppo import GROUPS, Params, PPOPolicy, Values, action_keys, heads, log_prob_key, log_probs
 from lf_torchrl.algorithms.base import Algorithm, LearningError, Team, register
-from lf_torchrl.algorithms.stacking import member, member_optimizer, stack_members, stack_optimizers
+from lf_torchrl.algorithms.stacking import seed_optimizer, seed_slice, stack_optimizers, stack_seeds
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 
 __all__ = ["GROUPS", "IPPO", "MAPPO", "PPOConfig", "Values", "log_probs"]
@@ -249,16 +249,16 @@ class MAPPO(Algorithm):
     def state(self, m: int) -> dict[str, Any]:
         M = len(self.seeds)
         return {
-            "actor": member(self.params.state_dict(), m, M),
-            "values": member(self.values.state_dict(), m, M),
-            "actor_opt": member_optimizer(self.actor_opt.state_dict(), m, M),
-            "critic_opt": member_optimizer(self.critic_opt.state_dict(), m, M),
+            "actor": seed_slice(self.params.state_dict(), m, M),
+            "values": seed_slice(self.values.state_dict(), m, M),
+            "actor_opt": seed_optimizer(self.actor_opt.state_dict(), m, M),
+            "critic_opt": seed_optimizer(self.critic_opt.state_dict(), m, M),
             "gradient_steps": self.gradient_steps,
         }
 
     def load_states(self, states: list[dict[str, Any]]) -> None:
-        self.params.load_state_dict(stack_members([s["actor"] for s in states]))
-        self.values.load_state_dict(stack_members([s["values"] for s in states]))
+        self.params.load_state_dict(stack_seeds([s["actor"] for s in states]))
+        self.values.load_state_dict(stack_seeds([s["values"] for s in states]))
         self.actor_opt.load_state_dict(stack_optimizers([s["actor_opt"] for s in states]))
         self.critic_opt.load_state_dict(stack_optimizers([s["critic_opt"] for s in states]))
         self.gradient_steps = states[0]["gradient_steps"]

@@ -40,10 +40,10 @@ def round_flops(layout: JointLayout, hidden: tuple[int, ...], batch: int, centra
 
 
 def matmul_shapes(
-    layout: JointLayout, hidden: tuple[int, ...], batch: int, members: int, centralised: bool = True
+    layout: JointLayout, hidden: tuple[int, ...], batch: int, n_seeds: int, centralised: bool = True
 ) -> list[tuple[int, ...]]:
     """The (batch, m, k, n) of every bmm in a round's forward pass (backward shapes are their transposes)."""
-    A = layout.n_agents * members
+    A = layout.n_agents * n_seeds
     actor = [layout.max_obs, *hidden, layout.max_act]
     width = layout.joint_obs + layout.joint_act if centralised else layout.max_obs + layout.max_act
     critic = [width, *hidden, 1]

@@ -53,9 +53,9 @@ def _on_policy_case(cfg_overrides: list[str], args: argparse.Namespace) -> dict:
     return {"cfg": cfg, "seeds": M, "update": update, "collect_s": statistics.median(collect[1:]), "frames": frames}
 
 
-def ppo_shapes(layout: JointLayout, cfg, rows: int, members: int) -> list[tuple[int, ...]]:
+def ppo_shapes(layout: JointLayout, cfg, rows: int, n_seeds: int) -> list[tuple[int, ...]]:
     """The (batch, m, k, n) of every bmm of a PPO gradient step's forward (actor and values, all agents)."""
-    A = layout.n_agents * members
+    A = layout.n_agents * n_seeds
     actor = [layout.max_obs, *cfg.hidden, 2 * 2 + (layout.act_dims[0] - 2)]
     values = [layout.joint_obs if cfg.centralised else layout.max_obs, *cfg.hidden, 1]
     return [(A, rows, i, o) for dims in (actor, values) for i, o in itertools.pairwise(dims)]

@@ -71,7 +71,7 @@ class LeaderFollowerEnv(GameStateAccess, EnvBase):
             raise ValueError(f"num_envs={num_envs!r} is not allowed: an integer >= 1")
         seeds = list(seed) if isinstance(seed, Sequence) else [seed]
         if not seeds:
-            raise ValueError("seed=[] is not allowed: an int, None, or a non-empty list of ints (one per block)")
+            raise ValueError("seed=[] is not allowed: an int, None, or a non-empty list of ints (one per seed)")
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode={render_mode!r} is not allowed: None or 'rgb_array'")
         self.cfg: EnvConfig = to_config(EnvConfig, env, "env")
@@ -82,7 +82,7 @@ class LeaderFollowerEnv(GameStateAccess, EnvBase):
             curriculum = CurriculumConfig(episodes=curriculum)
         self.curriculum_cfg: CurriculumConfig = to_config(CurriculumConfig, curriculum, "curriculum")
         self.render_mode = render_mode
-        self.groups, self.games_per_group = len(seeds), num_envs
+        self.n_seeds, self.games_per_seed = len(seeds), num_envs
         super().__init__(device=device, batch_size=torch.Size([num_envs * len(seeds)]))
 
         cfg = self.cfg
@@ -94,7 +94,7 @@ class LeaderFollowerEnv(GameStateAccess, EnvBase):
         self._make_specs()
 
         B, E = self.batch_size[0], self.n_agents + cfg.num_obstacles
-        self._rngs = [torch.Generator(device=self.device) for _ in seeds]  # block g draws from its own
+        self._rngs = [torch.Generator(device=self.device) for _ in seeds]  # seed g's games draw from its own
         for g, s in zip(self._rngs, seeds, strict=True):
             g.manual_seed(int(torch.empty((), dtype=torch.int64).random_().item()) if s is None else s)
         # Game state laid out [2, E, B] (see `physics`): entities are leader, followers, prey, obstacles.
@@ -104,7 +104,7 @@ class LeaderFollowerEnv(GameStateAccess, EnvBase):
         self._command = self._free_command().expand(B, -1).clone()
         self._in_curriculum = torch.zeros(B, dtype=torch.bool, device=self.device)
         self._curriculum_over = self.curriculum_cfg.episodes == 0
-        self._started = [0] * self.groups  # episodes started in each block; drives its curriculum
+        self._started = [0] * self.n_seeds  # episodes started in each seed's games; drives its curriculum
         self._continue_on_reset = False  # set by load_game_state: the next full reset continues those games
         # The physics-to-observation kernel is pure, so torch.compile can fuse it whole (see README: speed).
         self._advance = torch.compile(self._advance_eager, dynamic=False) if compile_kernel else self._advance_eager
@@ -176,18 +176,18 @@ class LeaderFollowerEnv(GameStateAccess, EnvBase):
 
     @property
     def episodes_started(self) -> int:
-        """Episodes started over the whole batch (every block)."""
+        """Episodes started over the whole batch (every seed's games)."""
         return sum(self._started)
 
     def _set_seed(self, seed: int | None) -> None:
-        """Seed every block's generator with `seed`: all blocks then play the same games."""
+        """Seed every seed's generator with `seed`: all then play the same games."""
         if seed is not None:
             for g in self._rngs:
                 g.manual_seed(seed)
 
     def _rand(self, *lead: int) -> torch.Tensor:
-        """Uniform [*lead, B] in [0, 1), block g's games from block g's generator."""
-        draws = [torch.rand(*lead, self.games_per_group, generator=g, device=self.device) for g in self._rngs]
+        """Uniform [*lead, B] in [0, 1), seed g's games from seed g's generator."""
+        draws = [torch.rand(*lead, self.games_per_seed, generator=g, device=self.device) for g in self._rngs]
         return draws[0] if len(draws) == 1 else torch.cat(draws, -1)
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs: Any) -> TensorDictBase:
@@ -213,13 +213,13 @@ class LeaderFollowerEnv(GameStateAccess, EnvBase):
         self._vel = torch.where(mask, 0.0, self._vel)
         self._t = torch.where(mask, 0, self._t)
         self._command = torch.where(mask.unsqueeze(-1), self._free_command(), self._command)
-        # Episode indices over each block, in game order; the curriculum covers each block's first `episodes`.
-        blocks = mask.view(self.groups, -1)
+        # Episode indices over each seed's games, in game order; the curriculum covers each seed's first `episodes`.
+        per_seed = mask.view(self.n_seeds, -1)
         started = torch.tensor(self._started, device=self.device).unsqueeze(1)
-        index = (started + torch.cumsum(blocks, 1) - 1).flatten()
+        index = (started + torch.cumsum(per_seed, 1) - 1).flatten()
         active = mask & (index < self.curriculum_cfg.episodes)
         self._in_curriculum = torch.where(mask, active, self._in_curriculum)
-        self._started = [s + int(c) for s, c in zip(self._started, blocks.sum(1).tolist(), strict=True)]
+        self._started = [s + int(c) for s, c in zip(self._started, per_seed.sum(1).tolist(), strict=True)]
         if not self._curriculum_over:
             self._curriculum_over = min(self._started) >= self.curriculum_cfg.episodes and not bool(
                 self._in_curriculum.any()
@@ -386,11 +386,14 @@ class LeaderFollowerEnv(GameStateAccess, EnvBase):
     # ---------------------------------------------------------------- rendering
 
     def render(self, env_index: int = 0, size: int = 400) -> np.ndarray:
-        """One game as an RGB frame [size, size, 3] (uint8), drawn headless."""
+        """One game as an RGB frame [size, size, 3] (uint8), drawn headless from the live state."""
+        return self.draw(self._pos[:, :, env_index].T.cpu().numpy(), size)
+
+    def draw(self, pos: np.ndarray, size: int = 400) -> np.ndarray:
+        """The frame of one game whose entities stand at `pos` [E, 2]: leader, followers, prey, obstacles."""
         from lf_torchrl.env.render import draw_frame
 
         P = self.n_predators
-        pos = self._pos[:, :, env_index].T.cpu().numpy()  # [E, 2]
         sees = np.hypot(*(pos[1:P] - pos[P]).T) < self.cfg.view_radius
         return draw_frame(
             leader=pos[0],

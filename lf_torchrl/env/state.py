@@ -1,6 +1,6 @@
 """Reading and writing the games of a `LeaderFollowerEnv` from outside its step: built states for tests
-and evaluation, and each block's whole state for checkpoints. A mixin: it works on the env's own state
-(`_pos`, `_vel` [2, E, B], `_t`, `_command`, `_in_curriculum`, the blocks' `_rngs` and `_started`)."""
+and evaluation, and each seed's whole game state for checkpoints. A mixin: it works on the env's own state
+(`_pos`, `_vel` [2, E, B], `_t`, `_command`, `_in_curriculum`, the seeds' `_rngs` and `_started`)."""
 
 from __future__ import annotations
 
@@ -53,9 +53,9 @@ class GameStateAccess:
             self._observation(self._pos, self._vel, self._command, self._no_capture(), None, exact_matmul(self.device))
         )
 
-    def game_state(self, group: int = 0) -> dict[str, Any]:
-        """Everything that decides block `group`'s future, as a one-block env holds it: for checkpoints."""
-        games = slice(group * self.games_per_group, (group + 1) * self.games_per_group)
+    def game_state(self, m: int = 0) -> dict[str, Any]:
+        """Everything that decides the future of seed `m`'s games, as a one-seed env holds it: for checkpoints."""
+        games = slice(m * self.games_per_seed, (m + 1) * self.games_per_seed)
         in_curriculum = self._in_curriculum[games].clone()
         return {
             "pos": self._pos[..., games].clone(),
@@ -63,25 +63,25 @@ class GameStateAccess:
             "t": self._t[games].clone(),
             "command": self._command[games].clone(),
             "in_curriculum": in_curriculum,
-            "rng": self._rngs[group].get_state(),
-            "episodes_started": self._started[group],
-            "curriculum_over": self._started[group] >= self.curriculum_cfg.episodes and not bool(in_curriculum.any()),
+            "rng": self._rngs[m].get_state(),
+            "episodes_started": self._started[m],
+            "curriculum_over": self._started[m] >= self.curriculum_cfg.episodes and not bool(in_curriculum.any()),
         }
 
     def load_game_state(self, state: dict[str, Any] | list[dict[str, Any]]) -> None:
-        """Restore `game_state()` of every block (a list, one per block; a dict for a one-block env). The next
+        """Restore `game_state()` of every seed (a list, one per seed; a dict for a one-seed env). The next
         full `reset()` continues these games instead of starting new ones, so a collector built afterwards
         (its first act is a reset) picks up where the saved run stopped.
 
         Refuses a state of another shape, naming it.
         """
         states = state if isinstance(state, list) else [state]
-        want = (*self._pos.shape[:2], self.games_per_group)
-        if len(states) != self.groups or any(tuple(s["pos"].shape) != want for s in states):
+        want = (*self._pos.shape[:2], self.games_per_seed)
+        if len(states) != self.n_seeds or any(tuple(s["pos"].shape) != want for s in states):
             shapes = [tuple(s["pos"].shape) for s in states]
             raise ValueError(
-                f"game state has {len(states)} block(s) of shape {shapes} (xy, entities, games); "
-                f"this env has {self.groups} of {want}"
+                f"game state has {len(states)} seed(s) of shape {shapes} (xy, entities, games); "
+                f"this env has {self.n_seeds} of {want}"
             )
         dev = self.device
 
