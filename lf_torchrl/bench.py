@@ -50,6 +50,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     if args.device.startswith("cuda") and not torch.cuda.is_available():
         parser.error(f"--device {args.device}: CUDA is not available on this machine")
+    torch.set_num_threads(args.threads)
     if args.what == "env":
         result = env_benchmark(args)
     elif any(o in ("algo=mappo", "algo=ippo") for o in args.overrides):  # the on-policy loop

@@ -13,6 +13,8 @@ from collections.abc import Callable
 
 import torch
 
+from lf_torchrl.agents.models import JointLayout
+
 
 def log(msg: str) -> None:
     print(f"[lf-bench] {msg}", file=sys.stderr, flush=True)
@@ -38,6 +40,13 @@ def build_cases(make: Callable, doing: str, args: argparse.Namespace) -> tuple[d
         log(f"{name}: {doing}")
         built[name] = make([f"experiment.seeds={seeds}", f"algo.precision={precision}", *args.overrides], args)
     return cases, built
+
+
+def layout_of(cfg) -> JointLayout:
+    """The joint layout (agents, observation and action sizes) of the game a config describes."""
+    from lf_torchrl.config import make_env
+
+    return JointLayout.of(make_env(cfg, num_envs=1))
 
 
 def alternating(built: dict, timer: str, windows: int, scale: float, unit: str) -> dict[str, list[float]]:

@@ -55,7 +55,6 @@ def bench_mpe2(steps: int, windows: int) -> float:
 
 
 def env_benchmark(args: argparse.Namespace) -> dict:
-    torch.set_num_threads(args.threads)
     result: dict = {
         "benchmark": "env",
         "what": "env-steps/s: one env-step = every agent of one game acts once. LeaderFollowerEnv."

@@ -11,7 +11,7 @@ import time
 import torch
 
 from lf_torchrl.agents.models import JointLayout
-from lf_torchrl.benchmarks.common import alternating, bmm_rate, build_cases, sync
+from lf_torchrl.benchmarks.common import alternating, bmm_rate, build_cases, layout_of, sync
 
 
 def round_flops(layout: JointLayout, hidden: tuple[int, ...], batch: int, centralised: bool = True) -> dict:
@@ -119,14 +119,11 @@ def _train_case(cfg_overrides: list[str], args: argparse.Namespace) -> dict:
 
 def train_benchmark(args: argparse.Namespace) -> dict:
     """The update round of one seed in fp32 against S seeds in fp32 and bf16, in one run; projected runs."""
-    torch.set_num_threads(args.threads)
     S = args.seeds
     cases, built = build_cases(_train_case, "filling the buffer(s) with the real loop", args)
     per_round = alternating(built, "rounds", args.windows, 1e3, "ms")
     cfg = built["1_fp32"]["cfg"]
-    from lf_torchrl.config import make_env
-
-    layout = JointLayout.of(make_env(cfg, num_envs=1))
+    layout = layout_of(cfg)
     hidden, batch = tuple(cfg.algo.hidden), cfg.algo.batch_size
     flops = round_flops(layout, hidden, batch, cfg.algo.centralised)
     seed_flops = flops["forward"] + flops["backward"]

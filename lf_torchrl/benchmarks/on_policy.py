@@ -11,7 +11,7 @@ import time
 import torch
 
 from lf_torchrl.agents.models import JointLayout
-from lf_torchrl.benchmarks.common import alternating, bmm_rate, build_cases, sync
+from lf_torchrl.benchmarks.common import alternating, bmm_rate, build_cases, layout_of, sync
 
 
 def _on_policy_case(cfg_overrides: list[str], args: argparse.Namespace) -> dict:
@@ -64,19 +64,16 @@ def ppo_shapes(layout: JointLayout, cfg, rows: int, n_seeds: int) -> list[tuple[
 def on_policy_benchmark(args: argparse.Namespace) -> dict:
     """MAPPO / IPPO: the whole loop's frames/s (collect, GAE, epochs) and the update's GFLOP/s against the bmm
     rate at its shapes, one seed in fp32 against S seeds in fp32 and bf16, in alternating windows of one run."""
-    torch.set_num_threads(args.threads)
     S = args.seeds
     cases, built = build_cases(_on_policy_case, "collecting with the real collector", args)
     per_update = alternating(built, "update", args.windows, 1.0, "s")
     cfg = built["1_fp32"]["cfg"]
-    from lf_torchrl.config import make_env
-
-    layout = JointLayout.of(make_env(cfg, num_envs=1))
+    layout = layout_of(cfg)
     frames, algo = built["1_fp32"]["frames"], cfg.algo
     rows = frames // algo.minibatches
     step_flops = 3 * sum(2 * b * m * k * n for b, m, k, n in ppo_shapes(layout, algo, rows, 1))  # fwd, dX, dW
     update_flops = step_flops * algo.epochs * algo.minibatches  # one seed; GAE's two value passes left out
-    total_frames = cfg.experiment.episodes * make_env(cfg, num_envs=1).cfg.max_steps
+    total_frames = cfg.experiment.episodes * cfg.env.max_steps
     result: dict = {
         "benchmark": "train",
         "what": f"{algo.name}: one collected batch ({cfg.experiment.num_envs} games x {cfg.experiment.steps_per_batch} "
