@@ -1,0 +1,9 @@
+- reading=paper
+- algo=ippo
+- reward=case3
+- experiment=ppo
+- seed=0
+- experiment.seeds=10
+- threads=1
+- resume=auto
+- logger=none
