@@ -1,0 +1,9 @@
+- reading=paper
+- algo=mappo
+- reward=noncom
+- experiment=ppo
+- seed=0
+- experiment.seeds=10
+- threads=1
+- resume=auto
+- logger=none
