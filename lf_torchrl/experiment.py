@@ -68,12 +68,12 @@ class Experiment:
         if cfg.algo.precision not in PRECISIONS:
             raise ValueError(f"algo.precision={cfg.algo.precision!r} is not allowed: one of {PRECISIONS}")
         self.cfg, self.run_dirs, self.seeds, M = cfg, run_dirs, seeds, len(seeds)
-        for run_dir in run_dirs:
-            run_dir.mkdir(parents=True, exist_ok=True)
-        self.loggers = [torchrl_logger(cfg, d) for d in run_dirs]  # first: a bad logger setting fails before work
         pop_cfg = cfg.copy()
         pop_cfg.experiment.seeds = M
-        need = check_memory(pop_cfg)
+        need = check_memory(pop_cfg)  # before anything is written: a population that cannot fit leaves no dir
+        for run_dir in run_dirs:
+            run_dir.mkdir(parents=True, exist_ok=True)
+        self.loggers = [torchrl_logger(cfg, d) for d in run_dirs]  # next: a bad logger setting fails before work
         if M > 1:
             buffers = f": replay buffers {need / 2**30:.1f} GiB" if need else ""  # on-policy keeps none
             print(f"[lf-train] seeds {seeds} in one process{buffers}", file=sys.stderr)

@@ -28,17 +28,32 @@ def _one_line(err: str, tool: str, message: str) -> None:
         (["seed=abc"], "Error merging override seed=abc (Value 'abc' of type 'str' could not be converted to Integer)"),
     ],
 )
-def test_lf_train_user_errors(tmp_path: Path, args: list[str], message: str) -> None:
+def test_lf_train_user_errors(tmp_path: Path, args: list[str], message: str, monkeypatch, capsys) -> None:
+    """The console script's own entry point in this process (one Python start for all; the real command's
+    start and exit status are `test_lf_train_exits_2_on_a_user_error`)."""
     if "device=cuda" in args:
         import torch
 
         if torch.cuda.is_available():
             pytest.skip("this machine has CUDA: the refusal is for machines without it")
-    cmd = [sys.executable, "-m", "lf_torchrl.train", "experiment=smoke", f"hydra.run.dir={tmp_path}/run", *args]
+    from lf_torchrl.train import cli
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(sys, "argv", ["lf-train", "experiment=smoke", f"hydra.run.dir={tmp_path}/run", *args])
+    with pytest.raises(SystemExit) as exit_:
+        cli()
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    _one_line(err, "lf-train", message)
+    assert "schema" not in err  # the typed schemas live apart from the options a user picks from
+    assert not (tmp_path / "run" / "config.yaml").exists()
+
+
+def test_lf_train_exits_2_on_a_user_error(tmp_path: Path) -> None:
+    cmd = [sys.executable, "-m", "lf_torchrl.train", "experiment=smoke", f"hydra.run.dir={tmp_path}/run", "seed=abc"]
     out = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert out.returncode == 2
-    _one_line(out.stderr, "lf-train", message)
-    assert "schema" not in out.stderr  # the typed schemas live apart from the options a user picks from
+    _one_line(out.stderr, "lf-train", "Error merging override seed=abc")
 
 
 @pytest.mark.parametrize(

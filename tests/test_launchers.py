@@ -48,10 +48,18 @@ def test_the_suite_and_its_subprocesses_run_from_an_empty_home() -> None:
     assert home == Path.home() != real and home.name.startswith("lf-home-")
 
 
+@pytest.fixture(scope="module")
+def straight(tmp_path_factory) -> Path:
+    """The LONG run trained straight through, once for every preemption below."""
+    run_dir = tmp_path_factory.mktemp("straight") / "run"
+    run(tiny_cfg(*LONG, "threads=1"), run_dir)
+    return run_dir
+
+
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
-def test_a_preempted_job_rerun_with_resume_auto_ends_as_if_never_stopped(tmp_path: Path, sig: int) -> None:
-    straight = tmp_path / "straight"
-    run(tiny_cfg(*LONG, "threads=1"), straight)
+def test_a_preempted_job_rerun_with_resume_auto_ends_as_if_never_stopped(
+    tmp_path: Path, sig: int, straight: Path
+) -> None:
     cut = tmp_path / "cut"
     proc = _start(cut, tmp_path)
     _wait_for(cut / "checkpoint.pt", proc)
