@@ -91,7 +91,8 @@ class Experiment:
             (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(seed_config(cfg, seed), resolve=True))
         self.max_steps = parts.env.cfg.max_steps
         # Each stretch of training (a process, until a stop) records what trained it; a resumed run keeps all.
-        here = {**provenance(cfg.algo.precision, seeds, cfg.device), "from_episode": self.episodes}
+        numerics = parts.algorithm.numerics
+        here = {**provenance(numerics, cfg.algo.precision, seeds, cfg.device), "from_episode": self.episodes}
         self.stretches = [*earlier_stretches(resume_from), here]
         exp = cfg.experiment
         total_frames = exp.episodes * self.max_steps

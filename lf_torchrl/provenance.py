@@ -1,9 +1,10 @@
 """What trained a run: the code (commit, dirty tree), the library versions, the precision, the seeds trained
 together, the machine's matmul kind, and the **footing** that sums them up.
 
-Two runs share a footing when the same config gives them the same digits: the training code's numerics
-version (`NUMERICS`, bumped exactly when a change moves the training's digits; `tests/test_footing.py`
-holds the digits of each recorded footing and fails until a change that moves them bumps it), the
+Two runs share a footing when the same config gives them the same digits: the numerics version of the
+algorithm's training code (`Algorithm.numerics`, bumped exactly when a change moves its digits;
+`tests/test_footing.py` holds the digits of each recorded footing and fails until a change that moves them
+bumps it), the
 precision, and the kind of matmul the machine runs. bf16 digits differ between a CPU with native bf16
 matmuls (AMX, AVX512-BF16) and one that emulates them, so that is part of the footing too.
 """
@@ -17,7 +18,6 @@ from pathlib import Path
 
 import torch
 
-NUMERICS = 1  # the training code's numerics version: bump when the training's digits move
 CODE_PATHS = ("lf_torchrl", "conf", "pyproject.toml")  # what "dirty" looks at: the code, not outputs/
 NATIVE_BF16_FLAGS = {"amx_bf16": "AMX", "avx512_bf16": "AVX512_BF16"}  # /proc/cpuinfo flag -> name
 
@@ -59,9 +59,10 @@ def matmul_kind(device: str = "cpu") -> str:
     return f"{isa}+{bf16}" if bf16 else f"{isa} (bf16 emulated)"
 
 
-def footing(precision: str, device: str = "cpu") -> str:
-    """The footing of a run trained here: numerics version, precision, matmul kind (`n1 bf16 AVX512+AMX`)."""
-    return f"n{NUMERICS} {precision} {matmul_kind(device)}"
+def footing(numerics: int, precision: str, device: str = "cpu") -> str:
+    """The footing of a run trained here: its algorithm's numerics version, precision, matmul kind
+    (`n1 bf16 AVX512+AMX`)."""
+    return f"n{numerics} {precision} {matmul_kind(device)}"
 
 
 def git_state(root: Path | None = None) -> tuple[str | None, bool | None]:
@@ -80,15 +81,15 @@ def git_state(root: Path | None = None) -> tuple[str | None, bool | None]:
     return commit, bool(status.strip())
 
 
-def provenance(precision: str, seeds: list[int], device: str = "cpu") -> dict:
+def provenance(numerics: int, precision: str, seeds: list[int], device: str = "cpu") -> dict:
     """The provenance block of a run's summary.json, recorded when it is trained."""
     import tensordict
     import torchrl
 
     commit, dirty = git_state()
     return {
-        "footing": footing(precision, device),
-        "numerics": NUMERICS,
+        "footing": footing(numerics, precision, device),
+        "numerics": numerics,
         "precision": precision,
         "seeds_trained_together": list(seeds),
         "commit": commit,

@@ -1,5 +1,6 @@
 """The training's footing: a tiny run's digits, recorded per matmul kind, fail a change that moves them
-until it bumps `provenance.NUMERICS` and records them again (`python tests/test_footing.py --record`)."""
+until it bumps its algorithm's `numerics` (`Algorithm.numerics`) and records them again
+(`python tests/test_footing.py --record`)."""
 
 import csv
 import hashlib
@@ -15,18 +16,26 @@ from hydra import compose, initialize_config_dir
 
 from lf_torchrl import checkpoint
 from lf_torchrl.config import CONF_DIR
-from lf_torchrl.provenance import NUMERICS, matmul_kind
+from lf_torchrl.algorithms import ALGORITHMS
+from lf_torchrl.provenance import matmul_kind
 from lf_torchrl.train import run
 from runs import TINY, TINY_PPO
 
 DIGITS = Path(__file__).with_name("footing_digits.json")
 # MADDPG: one seed in fp32 (the grid's footing), and a two-seed bf16 population of respawn x case 3 (the
-# study's); MAPPO: a two-seed fp32 population (its study's footing). NUMERICS covers every algorithm's digits.
+# study's); MAPPO and IPPO: a two-seed fp32 population (their study's footing). Each case is held to the
+# numerics version of its algorithm.
 CASES = {
     "fp32": [*TINY, "reward=case2"],
     "bf16": [*TINY, "reading=respawn", "reward=case3", "algo.precision=bf16", "experiment.seeds=2"],
     "mappo_fp32": [*TINY_PPO, "algo=mappo", "reward=case1", "experiment.seeds=2"],
+    "ippo_fp32": [*TINY_PPO, "algo=ippo", "reward=case1", "experiment.seeds=2"],
 }
+
+
+def numerics(case: str) -> int:
+    algo = next((o.split("=", 1)[1] for o in CASES[case] if o.startswith("algo=")), "maddpg")
+    return ALGORITHMS[algo].numerics
 
 
 def tiny_digits(case: str, where: Path) -> dict:
@@ -63,13 +72,13 @@ def test_the_training_makes_the_digits_recorded_for_its_footing(tmp_path: Path, 
             stacklevel=1,
         )
         return
-    assert recorded["numerics"] == NUMERICS, (
-        f"provenance.NUMERICS is {NUMERICS} but the recorded digits are of {recorded['numerics']}: "
+    assert recorded["numerics"] == numerics(precision), (
+        f"the algorithm's numerics is {numerics(precision)} but the recorded digits are of {recorded['numerics']}: "
         "record them again (python tests/test_footing.py --record)"
     )
     assert got == recorded["digits"], (
-        f"the training's {precision} digits moved ({matmul_kind()}): if that is meant, bump provenance.NUMERICS "
-        "(runs trained before and after are then on different footings) and record them again"
+        f"the training's {precision} digits moved ({matmul_kind()}): if that is meant, bump the algorithm's "
+        "numerics (runs trained before and after are then on different footings) and record them again"
     )
 
 
@@ -79,7 +88,7 @@ def record(cases: list[str]) -> None:
     for precision in cases:
         with tempfile.TemporaryDirectory() as tmp:
             digits = tiny_digits(precision, Path(tmp))
-        table.setdefault(matmul_kind(), {})[precision] = {"numerics": NUMERICS, "digits": digits}
+        table.setdefault(matmul_kind(), {})[precision] = {"numerics": numerics(precision), "digits": digits}
     DIGITS.write_text(json.dumps(table, indent=2, sort_keys=True) + "\n")
     print(f"recorded {matmul_kind()!r} in {DIGITS}")
 

@@ -96,6 +96,35 @@ def test_a_mappo_value_sees_every_agent_an_ippo_value_only_its_own(name: str, ce
                 assert per_agent[j] == 0, (i, j)
 
 
+@pytest.mark.parametrize(
+    "overrides",
+    [["algo=mappo"], ["algo=mappo", "algo.share_follower_params=false"], ["algo=ippo"]],
+    ids=["mappo_shared", "mappo_own", "ippo"],
+)
+def test_every_value_is_its_agents_own_mlp_by_hand(overrides: list[str]) -> None:
+    """V of agent a of seed m = the ReLU MLP of a's parameter slot of seed m on a's view (the joint observation,
+    or its own padded), computed agent by agent with plain matmuls: MAPPO's followers, which share a value
+    network and its input, get it from one evaluation."""
+    from lf_torchrl.agents.models import agent_slots, joint_obs, padded_obs
+
+    parts = build(tiny_cfg(*overrides, "experiment.seeds=2"))
+    algo, layout = parts.algorithm, parts.algorithm.layout
+    with torch.no_grad():
+        td = parts.env.rollout(3, algo.policy, break_when_any_done=False).reshape(2, -1)  # [M, games * steps]
+        got = algo.values(td)  # [M, N, A, 1]
+        net, cfg = algo.values.net, algo.cfg
+        slots = agent_slots(layout.n_agents, cfg.share_follower_params)
+        own = padded_obs(td, layout).unflatten(0, (2, layout.n_agents))  # [M, A, N, max_obs]
+        for m in range(2):
+            for a, slot in enumerate(slots):
+                x = joint_obs(td)[m] if cfg.centralised else own[m, a]
+                for i in range(len(net.weights)):
+                    w, b = net.weights[i][m * net.n_slots + slot], net.biases[i][m * net.n_slots + slot, 0]
+                    x = x @ w + b
+                    x = x.relu() if i < len(net.weights) - 1 else x
+                assert torch.allclose(got[m, :, a], x, rtol=1e-5, atol=1e-6), (m, a)
+
+
 def _minibatch(algo: ppo.MAPPO) -> TensorDict:
     """A collected batch's minibatch as the update sees it: [M, frames] with advantages and log-probs."""
     env = build(tiny_cfg("algo=mappo")).env

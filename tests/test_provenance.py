@@ -7,7 +7,8 @@ from pathlib import Path
 import torch
 
 from lf_torchrl import checkpoint
-from lf_torchrl.provenance import NUMERICS, footing, git_state, matmul_kind, native_bf16
+from lf_torchrl.algorithms import ALGORITHMS
+from lf_torchrl.provenance import footing, git_state, matmul_kind, native_bf16
 from lf_torchrl.results import load_runs
 from lf_torchrl.train import run
 from runs import tiny_cfg
@@ -20,7 +21,9 @@ def test_a_run_records_what_trained_it_and_the_report_reads_it(tmp_path: Path) -
     for seed in (0, 1):
         done = json.loads((tmp_path / f"case1_maddpg_seed{seed}" / "summary.json").read_text())
         prov = done["provenance"]
-        assert prov["footing"] == footing("bf16") == f"n{NUMERICS} bf16 {matmul_kind()}"
+        numerics = ALGORITHMS["maddpg"].numerics
+        assert prov["footing"] == footing(numerics, "bf16") == f"n{numerics} bf16 {matmul_kind()}"
+        assert prov["numerics"] == numerics
         assert prov["precision"] == "bf16" and prov["seeds_trained_together"] == [0, 1]
         assert prov["torch"] == torch.__version__ and prov["native_bf16"] == native_bf16()
         assert prov["from_episode"] == 0 and "stretches" not in prov
@@ -40,7 +43,7 @@ def test_a_resumed_run_lists_its_stretches_and_a_footing_change_is_called_mixed(
     checkpoint.save(cut / checkpoint.CHECKPOINT, payload)
     prov = run(tiny_cfg("resume=auto"), cut)["provenance"]
     assert [s["from_episode"] for s in prov["stretches"]] == [0, 6]  # 3 batches of 2 episodes
-    assert prov["footing"] == f"mixed: n1 fp32 AVX2 + {footing('fp32')}"
+    assert prov["footing"] == f"mixed: n1 fp32 AVX2 + {footing(ALGORITHMS['maddpg'].numerics, 'fp32')}"
 
 
 def test_a_code_change_makes_the_tree_dirty(tmp_path: Path) -> None:

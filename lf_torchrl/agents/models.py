@@ -74,13 +74,15 @@ class AgentEnsemble(nn.Module):
             )
         return w, b
 
-    def forward(self, x: torch.Tensor, start: int = 0) -> torch.Tensor:
-        """Layers from `start` on; with `start=1`, x is the first layer's pre-activation [M * A, B, hidden]."""
+    def forward(self, x: torch.Tensor, start: int = 0, per_slot: bool = False) -> torch.Tensor:
+        """Layers from `start` on; with `start=1`, x is the first layer's pre-activation [M * A, B, hidden].
+        `per_slot`: x is one input per parameter slot, [M * slots, B, .] (agents that share a network and see
+        the same input need it once)."""
         if start:
             x = F.relu(x)
         last = len(self.weights) - 1
         for i in range(start, last + 1):
-            w, b = self.layer(i)
+            w, b = (self.weights[i], self.biases[i]) if per_slot else self.layer(i)
             x = torch.baddbmm(b, x, w)
             if i < last:
                 x = x.relu_()  # in place: baddbmm's backward does not need its output

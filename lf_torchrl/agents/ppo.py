@@ -99,15 +99,19 @@ class Values(nn.Module):
     def forward(self, td: TensorDictBase) -> torch.Tensor:
         """`td` [M, N] -> V [M, N, A, 1]."""
         M, A = self.n_seeds, self.layout.n_agents
-        if self.centralised:  # every agent's first layer reads the same joint observation: one bmm a seed
-            w, b = self.net.layer(0)  # [M * A, J, H], [M * A, 1, H]
-            J, H = w.shape[1:]
-            w = w.unflatten(0, (M, A)).transpose(1, 2).reshape(M, J, A * H)
-            x = torch.bmm(joint_obs(td).reshape(M, -1, J), w).unflatten(-1, (A, H)).transpose(1, 2).flatten(0, 1)
-            v = self.net(x + b, start=1)
-        else:
-            v = self.net(padded_obs(td, self.layout, M))
-        return v.unflatten(0, (M, A)).transpose(1, 2)
+        if not self.centralised:
+            return self.net(padded_obs(td, self.layout, M)).unflatten(0, (M, A)).transpose(1, 2)
+        # Every value reads the same joint observation, so agents sharing a network (the followers, with
+        # share_follower_params) share its value: one evaluation a parameter slot, its first layer one bmm a seed.
+        S = self.net.n_slots
+        w, b = self.net.weights[0], self.net.biases[0]  # [M * S, J, H], [M * S, 1, H]
+        J, H = w.shape[1:]
+        w = w.unflatten(0, (M, S)).transpose(1, 2).reshape(M, J, S * H)
+        x = torch.bmm(joint_obs(td).reshape(M, -1, J), w).unflatten(-1, (S, H)).transpose(1, 2).flatten(0, 1)
+        v = self.net(x + b, start=1, per_slot=True).unflatten(0, (M, S))  # [M, S, N, 1]
+        if self.net.shared:
+            v = v[:, self.net.slots]  # [M, A, N, 1]
+        return v.transpose(1, 2)
 
 
 def action_keys(head: ProbabilisticTensorDictModule) -> list[tuple[str, str]]:

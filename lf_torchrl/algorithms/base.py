@@ -66,6 +66,9 @@ class Algorithm(ABC):
     name: ClassVar[str]
     off_policy: ClassVar[bool]
     schema: ClassVar[type]  # the dataclass that types `algo.*` (its conf/algo/<name>.yaml extends it)
+    # The version of this algorithm's training numerics, part of a run's footing: bumped exactly when a change
+    # moves its training's digits (tests/test_footing.py holds them), so runs before and after are told apart.
+    numerics: ClassVar[int] = 1
 
     def __init__(self, cfg: DictConfig, env: LeaderFollowerEnv, seeds: list[int]) -> None:
         self.cfg, self.seeds = cfg, seeds

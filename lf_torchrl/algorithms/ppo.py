@@ -91,6 +91,7 @@ class MAPPO(Algorithm):
     off_policy: ClassVar[bool] = False
     centralised: ClassVar[bool] = True
     schema: ClassVar[type] = PPOConfig
+    numerics: ClassVar[int] = 2  # 2: the followers' shared value is evaluated once (it sees the same joint view)
 
     def __init__(self, cfg: DictConfig, env: LeaderFollowerEnv, seeds: list[int]) -> None:
         super().__init__(cfg, env, seeds)
@@ -280,6 +281,7 @@ class IPPO(MAPPO):
 
     name: ClassVar[str] = "ippo"
     centralised: ClassVar[bool] = False
+    numerics: ClassVar[int] = 1  # MAPPO's 2 changed its centralised values only: IPPO's digits did not move
 
 
 def gather(data: TensorDictBase, idx: torch.Tensor) -> TensorDictBase:

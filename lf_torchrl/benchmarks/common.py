@@ -66,6 +66,12 @@ def sync(device: str) -> None:
 
 def bmm_rate(shapes: list[tuple[int, ...]], dtype: torch.dtype, device: str, reps: int = 20) -> float:
     """GFLOP/s of plain `torch.bmm` over `shapes` and their backward transposes: the limit a round can reach."""
+    return bmm_timer(shapes, dtype, device, reps)()
+
+
+def bmm_timer(shapes: list[tuple[int, ...]], dtype: torch.dtype, device: str, reps: int = 20) -> Callable[[], float]:
+    """A closure timing plain `torch.bmm` over `shapes` and their backward transposes (median of 5 windows
+    of `reps` passes): GFLOP/s, to be called beside what it is the limit of."""
     calls = []
     for b, m, k, n in shapes:
         for x, y in (((b, m, k), (b, k, n)), ((b, m, n), (b, n, k)), ((b, k, m), (b, m, n))):  # fwd, dX, dW
@@ -80,7 +86,7 @@ def bmm_rate(shapes: list[tuple[int, ...]], dtype: torch.dtype, device: str, rep
             torch.cuda.synchronize()
 
     run(3)
-    return flops * rate(run, reps, 5) / 1e9
+    return lambda: flops * rate(run, reps, 5) / 1e9
 
 
 def machine() -> dict:

@@ -10,8 +10,8 @@ import time
 
 import torch
 
-from lf_torchrl.agents.models import JointLayout
-from lf_torchrl.benchmarks.common import alternating, bmm_rate, build_cases, layout_of, sync
+from lf_torchrl.agents.models import JointLayout, agent_slots
+from lf_torchrl.benchmarks.common import alternating, bmm_timer, build_cases, layout_of, sync
 
 
 def _on_policy_case(cfg_overrides: list[str], args: argparse.Namespace) -> dict:
@@ -43,22 +43,35 @@ def _on_policy_case(cfg_overrides: list[str], args: argparse.Namespace) -> dict:
         tick = time.perf_counter()
     collector.shutdown()
 
+    algo = cfg.algo
+    dtype = torch.bfloat16 if algo.precision == "bf16" else torch.float32
+    shapes = ppo_shapes(JointLayout.of(parts.env), algo, frames // algo.minibatches, M)
+    limit, bmm_rates = bmm_timer(shapes, dtype, cfg.device, reps=5), []
+
     def update() -> float:
+        """The whole update, then plain bmm at its shapes: the limit timed at the same moment of the host."""
         start = time.perf_counter()
         parts.algorithm.update(batch)
         sync(args.device)
-        return time.perf_counter() - start
+        seconds = time.perf_counter() - start
+        bmm_rates.append(limit())
+        return seconds
 
     update()  # Adam state, allocator, autocast caches
-    return {"cfg": cfg, "seeds": M, "update": update, "collect_s": statistics.median(collect[1:]), "frames": frames}
+    bmm_rates.clear()
+    collect_s = statistics.median(collect[1:])
+    return {"cfg": cfg, "seeds": M, "update": update, "collect_s": collect_s, "frames": frames, "bmm": bmm_rates}
 
 
 def ppo_shapes(layout: JointLayout, cfg, rows: int, n_seeds: int) -> list[tuple[int, ...]]:
-    """The (batch, m, k, n) of every bmm of a PPO gradient step's forward (actor and values, all agents)."""
+    """The (batch, m, k, n) of every bmm of a PPO gradient step's forward: the actor of every agent, the values
+    of every agent (IPPO) or of every parameter slot (MAPPO: agents sharing a value network share its input)."""
     A = layout.n_agents * n_seeds
+    slots = max(agent_slots(layout.n_agents, cfg.share_follower_params)) + 1
     actor = [layout.max_obs, *cfg.hidden, 2 * 2 + (layout.act_dims[0] - 2)]
     values = [layout.joint_obs if cfg.centralised else layout.max_obs, *cfg.hidden, 1]
-    return [(A, rows, i, o) for dims in (actor, values) for i, o in itertools.pairwise(dims)]
+    V = slots * n_seeds if cfg.centralised else A
+    return [(n, rows, i, o) for n, dims in ((A, actor), (V, values)) for i, o in itertools.pairwise(dims)]
 
 
 def on_policy_benchmark(args: argparse.Namespace) -> dict:
@@ -71,7 +84,9 @@ def on_policy_benchmark(args: argparse.Namespace) -> dict:
     layout = layout_of(cfg)
     frames, algo = built["1_fp32"]["frames"], cfg.algo
     rows = frames // algo.minibatches
-    step_flops = 3 * sum(2 * b * m * k * n for b, m, k, n in ppo_shapes(layout, algo, rows, 1))  # fwd, dX, dW
+    layers = len(algo.hidden) + 1  # of each network; its first has no dX (an observation needs no gradient)
+    shapes = ppo_shapes(layout, algo, rows, 1)
+    step_flops = sum((2 if i % layers == 0 else 3) * 2 * b * m * k * n for i, (b, m, k, n) in enumerate(shapes))
     update_flops = step_flops * algo.epochs * algo.minibatches  # one seed; GAE's two value passes left out
     total_frames = cfg.experiment.episodes * cfg.env.max_steps
     result: dict = {
@@ -85,8 +100,7 @@ def on_policy_benchmark(args: argparse.Namespace) -> dict:
     base = None
     for name, case in built.items():
         seeds, t = case["seeds"], statistics.median(per_update[name])
-        dtype = torch.bfloat16 if cases[name][1] == "bf16" else torch.float32
-        limit = bmm_rate(ppo_shapes(layout, algo, rows, seeds), dtype, args.device)
+        limit = statistics.median(case["bmm"])  # timed right after each of its update windows
         loop_fps = frames * seeds / (case["collect_s"] + t)  # every seed's frames
         base = base or loop_fps
         gflops = update_flops * seeds / t / 1e9
@@ -104,5 +118,6 @@ def on_policy_benchmark(args: argparse.Namespace) -> dict:
             "projected_run_s": round(run_s, 1),  # experiment.episodes of this config, one process
             "projected_run_s_per_seed": round(run_s / seeds, 1),
             "update_s_windows": [round(v, 3) for v in per_update[name]],
+            "bmm_gflop_per_s_windows": [round(v, 1) for v in case["bmm"]],
         }
     return result
