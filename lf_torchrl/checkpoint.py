@@ -18,6 +18,7 @@ from omegaconf import DictConfig, OmegaConf
 from tensordict import TensorDictBase
 
 from lf_torchrl.config import seed_config
+from lf_torchrl.replay import packed_state
 
 if TYPE_CHECKING:
     from lf_torchrl.learner import Parts
@@ -162,7 +163,7 @@ def restore(
             # Without its generator state: that is the seed's learner generator, restored by the caller (a
             # CUDA generator's state would not even load on a machine without CUDA).
             state = {k: v for k, v in payload["buffer"].items() if k != "_rng"}
-            buffer.load_state_dict(to_device(state, parts.env.device))
+            buffer.load_state_dict(to_device(packed_state(state, parts.transitions), parts.env.device))
         else:
             print(
                 f"[lf-train] {path} has no replay buffer (experiment.save_buffer=false): refilling "

@@ -15,12 +15,12 @@ from pathlib import Path
 import numpy as np
 import torch
 from omegaconf import DictConfig
-from tensordict import TensorDictBase
-from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.data import ReplayBuffer
 
 from lf_torchrl.algorithms import Algorithm, make_algorithm
 from lf_torchrl.config import make_env
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
+from lf_torchrl.replay import Transitions, make_buffers
 
 TRAIN_EVAL_SEED = 1_000_003  # the in-training evaluation replays the same games every time
 
@@ -32,8 +32,8 @@ class Parts:
     env: LeaderFollowerEnv
     eval_env: LeaderFollowerEnv
     algorithm: Algorithm  # its networks, policy, loss and optimizers, for every seed stacked
-    buffers: list[TensorDictReplayBuffer]  # one per seed (off-policy); none on-policy
-    stored_keys: list
+    buffers: list[ReplayBuffer]  # one per seed (off-policy), of packed transitions; none on-policy
+    transitions: Transitions  # what a transition keeps, and its packed layout
     seeds: list[int] = field(default_factory=lambda: [0])
 
 
@@ -68,11 +68,9 @@ def build(cfg: DictConfig, seeds: list[int] | None = None) -> Parts:
         seed=[TRAIN_EVAL_SEED] * len(seeds),
     )
     algorithm = make_algorithm(cfg.algo, env, seeds)
-    buffers = [  # an on-policy algorithm learns from the batch just collected: no buffer
-        TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.algo.buffer_size, device=env.device), generator=g)
-        for g in (algorithm.generators if algorithm.off_policy else [])
-    ]
-    return Parts(env, eval_env, algorithm, buffers, stored_keys(env), seeds)
+    # an on-policy algorithm learns from the batch just collected: no buffer
+    buffers = make_buffers(cfg.algo.buffer_size, env.device, algorithm.generators) if algorithm.off_policy else []
+    return Parts(env, eval_env, algorithm, buffers, transitions(env), seeds)
 
 
 def stored_keys(env: LeaderFollowerEnv) -> list:
@@ -82,13 +80,18 @@ def stored_keys(env: LeaderFollowerEnv) -> list:
     return [*keys, ("next", "terminated")]
 
 
+def transitions(env: LeaderFollowerEnv) -> Transitions:
+    """The packed layout of `env`'s transitions (`stored_keys`), from its specs (no step: the env's state and
+    generators are untouched)."""
+    return Transitions(env.fake_tensordict().select(*stored_keys(env)).reshape(-1))
+
+
 def check_memory(cfg: DictConfig) -> int:
     """Bytes the population's replay buffers will take; refuses, before any work, a population that cannot fit."""
     if "buffer_size" not in cfg.algo:  # on-policy: no replay buffer
         return 0
     env = make_env(cfg, num_envs=1)
-    one = env.rand_step(env.reset()).select(*stored_keys(env))  # one transition, as the buffer stores it
-    per_seed = sum(t.element_size() * t.numel() for t in one.values(True, True)) * cfg.algo.buffer_size
+    per_seed = transitions(env).bytes * cfg.algo.buffer_size
     need = per_seed * cfg.experiment.seeds
     free = _free_memory(env.device)
     if free is not None and need > 0.9 * free:
@@ -109,9 +112,3 @@ def _free_memory(device: torch.device) -> int | None:
         if line.startswith("MemAvailable:"):
             return int(line.split()[1]) * 1024
     return None
-
-
-def sample_updates(buffers: list[TensorDictReplayBuffer], updates: int, batch_size: int) -> TensorDictBase:
-    """`updates` batches for every seed, each seed's from its own buffer: [updates, seeds, batch_size]."""
-    drawn = [b.sample(updates * batch_size).reshape(updates, batch_size) for b in buffers]
-    return drawn[0].unsqueeze(1) if len(drawn) == 1 else torch.stack(drawn, 1)

@@ -40,7 +40,8 @@ from lf_torchrl.checkpoint import Progress
 from lf_torchrl.cli import exit_2_if_a_job_failed, require_device, user_errors
 from lf_torchrl.config import CONF_DIR, register_configs, resolve_defaults, saved_config, seed_config
 from lf_torchrl.experiment import Experiment, Preemption, ProgressLine
-from lf_torchrl.learner import Parts, population, sample_updates
+from lf_torchrl.learner import Parts, population
+from lf_torchrl.replay import extend, sample_updates
 
 
 def finish_command(run_dir: Path, seeds: int) -> str:
@@ -124,10 +125,7 @@ def learn(parts: Parts, batch: TensorDictBase, progress: Progress, algo: DictCon
     if not parts.algorithm.off_policy:
         progress.updates += 1
         return parts.algorithm.update(batch)
-    M = len(parts.seeds)
-    per_seed = batch.select(*parts.stored_keys).reshape(M, -1)  # seed-major: row m is seed m's games
-    for buffer, block in zip(parts.buffers, per_seed.unbind(0), strict=True):
-        buffer.extend(block)
+    extend(parts.buffers, parts.transitions, batch)
     target = max(0, (progress.frames - algo.learning_starts) // algo.frames_per_update)
     due = target - progress.updates - progress.skipped_updates
     if due > 0 and len(parts.buffers[0]) < algo.learning_starts:  # resumed without a buffer: refill first
@@ -136,7 +134,7 @@ def learn(parts: Parts, batch: TensorDictBase, progress: Progress, algo: DictCon
     losses = None
     if due > 0:
         # Every update due now draws from the same buffers, so one sampling call per seed serves them all.
-        for sample in sample_updates(parts.buffers, due, algo.batch_size).unbind(0):
+        for sample in sample_updates(parts.buffers, parts.transitions, due, algo.batch_size).unbind(0):
             losses = parts.algorithm.update(sample)
         progress.updates += due
     return losses

@@ -15,8 +15,8 @@ import torch
 from hydra import compose, initialize_config_dir
 
 from lf_torchrl import checkpoint
-from lf_torchrl.config import CONF_DIR
 from lf_torchrl.algorithms import ALGORITHMS
+from lf_torchrl.config import CONF_DIR
 from lf_torchrl.provenance import matmul_kind
 from lf_torchrl.train import run
 from runs import TINY, TINY_PPO

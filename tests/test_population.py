@@ -49,8 +49,8 @@ def test_seeds_trained_together_equal_seeds_trained_alone(tmp_path: Path) -> Non
         # A seed's buffer holds its own games' transitions and nothing else.
         n = b["buffer"]["_storage"]["_len"]  # rows written (the storage is allocated whole, uninitialised)
         assert a["buffer"]["_storage"]["_len"] == n == 800
-        obs_a, obs_b = (x["buffer"]["_storage"]["_storage"]["followers.observation"][:n] for x in (a, b))
-        assert torch.allclose(obs_a, obs_b, atol=1e-4)
+        rows_a, rows_b = (x["buffer"]["_storage"]["_storage"][:n] for x in (a, b))  # packed transitions
+        assert rows_a.shape == rows_b.shape and torch.allclose(rows_a, rows_b, atol=1e-4)
 
 
 def test_one_seeds_loss_never_moves_another_seeds_weights() -> None:
@@ -58,7 +58,7 @@ def test_one_seeds_loss_never_moves_another_seeds_weights() -> None:
     parts = build(cfg)
     with torch.no_grad():
         td = parts.env.rollout(3, parts.algorithm.policy, break_when_any_done=False)  # [2 * 4 games, 3]
-    batch = td.select(*parts.stored_keys).reshape(2, -1)  # [seeds, transitions]
+    batch = td.select(*parts.transitions.keys).reshape(2, -1)  # [seeds, transitions]
     loss = parts.algorithm.loss
     out = loss(batch)
     A = loss.layout.n_agents

@@ -57,7 +57,8 @@ def _train_case(cfg_overrides: list[str], args: argparse.Namespace) -> dict:
     from torchrl.collectors import Collector
 
     from lf_torchrl.config import CONF_DIR, register_configs, resolve_defaults
-    from lf_torchrl.learner import build, sample_updates
+    from lf_torchrl.learner import build
+    from lf_torchrl.replay import extend, sample_updates
 
     register_configs()
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
@@ -82,17 +83,16 @@ def _train_case(cfg_overrides: list[str], args: argparse.Namespace) -> dict:
         timed = i >= warm
         now = time.perf_counter()
         times["collect"] += (now - tick) * timed
-        for buffer, block in zip(parts.buffers, batch.select(*parts.stored_keys).reshape(M, -1).unbind(0), strict=True):
-            buffer.extend(block)
+        extend(parts.buffers, parts.transitions, batch)
         times["extend"] += (time.perf_counter() - now) * timed
         if timed:
             now = time.perf_counter()
-            sample_updates(parts.buffers, updates_per_batch, algo.batch_size)
+            sample_updates(parts.buffers, parts.transitions, updates_per_batch, algo.batch_size)
             sync(args.device)
             times["sample"] += time.perf_counter() - now
         tick = time.perf_counter()
     collector.shutdown()
-    samples = sample_updates(parts.buffers, args.rounds, algo.batch_size).unbind(0)
+    samples = sample_updates(parts.buffers, parts.transitions, args.rounds, algo.batch_size).unbind(0)
 
     def rounds() -> float:
         """Seconds per update round over `args.rounds` rounds."""

@@ -1,0 +1,86 @@
+"""The replay buffers: one TorchRL `ReplayBuffer` a seed over a `LazyTensorStorage`, each transition kept as
+one row of float32 (`Transitions`), so that sampling reads one contiguous row a transition.
+
+Why packed: a TensorDict storage keeps each key in a tensor of its own, and a draw of 1,024 transitions
+out of a million is then one random memory access per key and transition (ten keys here, and the index key
+`TensorDictReplayBuffer` adds): 36 ms for ten seeds' draws against 10 ms from packed rows (2-core Xeon, one
+thread, buffers of 1 M). The indices are TorchRL's `RandomSampler`'s (one `randint` from the seed's own
+generator), so a batch holds the same transitions, bit for bit, as a `TensorDictReplayBuffer` would give.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import LazyTensorStorage, ReplayBuffer
+
+EXACT = (torch.float32, torch.bool)  # dtypes a float32 row holds exactly
+
+
+class Transitions:
+    """The layout of a transition as one float32 row: each key's columns, shape and dtype, from an example."""
+
+    def __init__(self, example: TensorDictBase) -> None:
+        """`example`: one or more transitions ([N] batch) with exactly the keys to keep."""
+        self.keys = list(example.keys(True, True))
+        self.shapes, self.dtypes = [], []
+        for key in self.keys:
+            value = example.get(key)
+            if value.dtype not in EXACT:
+                raise ValueError(f"replay: {key} is {value.dtype}; a float32 row holds {EXACT} exactly")
+            self.shapes.append(value.shape[example.batch_dims :])
+            self.dtypes.append(value.dtype)
+        self.widths = [math.prod(s) for s in self.shapes]
+        self.width = sum(self.widths)
+
+    @property
+    def bytes(self) -> int:
+        """Bytes a stored transition takes."""
+        return 4 * self.width
+
+    def pack(self, td: TensorDictBase) -> torch.Tensor:
+        """Transitions [N] -> rows [N, width]."""
+        return torch.cat([td.get(k).reshape(td.shape[0], -1).to(torch.float32) for k in self.keys], -1)
+
+    def unpack(self, rows: torch.Tensor) -> TensorDict:
+        """Rows [..., width] -> transitions [...] (float32 keys as views of the rows)."""
+        batch = rows.shape[:-1]
+        out = TensorDict(batch_size=batch, device=rows.device)
+        for key, part, shape, dtype in zip(
+            self.keys, rows.split(self.widths, -1), self.shapes, self.dtypes, strict=True
+        ):
+            out.set(key, part.reshape(*batch, *shape).to(dtype))
+        return out
+
+
+def make_buffers(size: int, device: torch.device, generators: list[torch.Generator]) -> list[ReplayBuffer]:
+    """One buffer of `size` packed transitions a seed, drawing from that seed's generator."""
+    return [ReplayBuffer(storage=LazyTensorStorage(size, device=device), generator=g) for g in generators]
+
+
+def extend(buffers: list[ReplayBuffer], transitions: Transitions, batch: TensorDictBase) -> None:
+    """A collected batch ([S * games, steps], seed-major) into each seed's buffer."""
+    per_seed = batch.select(*transitions.keys).reshape(len(buffers), -1)  # row m is seed m's games
+    for buffer, block in zip(buffers, per_seed.unbind(0), strict=True):
+        buffer.extend(transitions.pack(block))
+
+
+def sample_updates(
+    buffers: list[ReplayBuffer], transitions: Transitions, updates: int, batch_size: int
+) -> TensorDictBase:
+    """`updates` batches for every seed, each seed's from its own buffer: [updates, seeds, batch_size]."""
+    rows = torch.stack([b.sample(updates * batch_size).unflatten(0, (updates, batch_size)) for b in buffers], 1)
+    return transitions.unpack(rows)
+
+
+def packed_state(state: dict, transitions: Transitions) -> dict:
+    """A buffer's state dict with its storage as packed rows: a checkpoint written before the rows were packed
+    (a `TensorDictReplayBuffer`, one tensor a key, "." joining nested keys) is packed on load."""
+    storage = state["_storage"]["_storage"]
+    if isinstance(storage, torch.Tensor):
+        return state
+    size = next(iter(storage.values())).shape[0]
+    td = TensorDict(dict(storage), batch_size=[size]).unflatten_keys(".")
+    return {**state, "_storage": {**state["_storage"], "_storage": transitions.pack(td)}}
