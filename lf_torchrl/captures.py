@@ -63,7 +63,7 @@ def greedy_rollout(
     policy: TensorDictModuleBase, env: LeaderFollowerEnv, seed: int, episodes: int = 1
 ) -> TensorDictBase:
     """`episodes` greedy episodes of every game of `env` from a fixed seed, one after another: TorchRL's
-    rollout, [games, episodes * env.max_steps]; root keys hold each step's state and actions, "next" what
+    rollout, [games, episodes * env.cfg.max_steps]; root keys hold each step's state and actions, "next" what
     followed (captures, sight of the prey)."""
     env.set_seed(seed)
     with set_exploration_type(ExplorationType.DETERMINISTIC):

@@ -113,8 +113,8 @@ def test_video_of_greedy_episodes(trained_run: Path) -> None:
     assert (trained_run / "one.gif").stat().st_size < 1_000_000
 
 
-def test_block_videos_are_each_seeds_own_games(trained_run: Path) -> None:
-    """The in-training video of each block of a two-seed env: its first games, one after another, frame
+def test_per_seed_videos_are_each_seeds_own_games(trained_run: Path) -> None:
+    """The in-training video of each seed of a two-seed env: its first games, one after another, frame
     for frame those of the same games played alone."""
     from lf_torchrl.evaluate import load_trained
     from lf_torchrl.video import per_seed_videos, play

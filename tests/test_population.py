@@ -130,7 +130,7 @@ def test_bad_seeds_or_precision_is_refused_naming_the_key(tmp_path: Path, overri
 
 def test_a_population_that_cannot_fit_is_refused_before_any_work(tmp_path: Path) -> None:
     with pytest.raises(MemoryError, match=r"experiment\.seeds=2: the replay buffers need .* GiB a seed"):
-        run(tiny_cfg("experiment.seeds=2", "algo.buffer_size=1000000000"), tmp_path / "x_seed0")
+        run(tiny_cfg("experiment.seeds=2", "algo.buffer_size=1000000000000"), tmp_path / "x_seed0")
     assert not list(tmp_path.iterdir())  # no run dir made, not even an empty one
 
 

@@ -194,9 +194,13 @@ def test_non_com_trains_a_leader_with_no_command_and_a_population_equals_its_see
     together = run(tiny_cfg(f"algo={name}", "reward=noncom", "experiment.seeds=2"), tmp_path / "pop" / "run_seed0")
     alone = run(tiny_cfg(f"algo={name}", "reward=noncom", "seed=1"), tmp_path / "alone")
     assert together[1]["final_eval"]["captures"] == alone["final_eval"]["captures"]
+    a = checkpoint.load(tmp_path / "pop" / "run_seed1" / "checkpoint.pt")["actor"]
+    b = checkpoint.load(tmp_path / "alone" / "checkpoint.pt")["actor"]
+    assert a.keys() == b.keys() and all(torch.allclose(a[k], b[k], atol=1e-5) for k in b)
     rows = metric_rows(tmp_path / "alone")
     assert all(math.isfinite(float(r["loss_objective_leader"])) for r in rows) and "entropy_command" not in rows[-1]
-    assert evaluate_run(tmp_path / "alone", episodes=8, record=0)["trained"]["captures"] >= 0
+    greedy = evaluate_run(tmp_path / "alone", episodes=8, record=0)["trained"]
+    assert greedy["episodes"] == 8 and 0 <= greedy["leader_share"] <= 1  # its greedy team plays and is scored
 
 
 def test_resume_is_bit_identical(tmp_path: Path) -> None:

@@ -156,7 +156,7 @@ def test_logger_backends(tmp_path: Path, monkeypatch) -> None:
 
 def test_tensorboard_logs_each_seeds_evaluation_video(tmp_path: Path) -> None:
     """Two evaluations of a two-seed population: each seed's event file holds its own two GIFs of 2 games
-    (their frames: tests/test_evaluate.py::test_block_videos_are_each_seeds_own_games)."""
+    (their frames: tests/test_evaluate.py::test_per_seed_videos_are_each_seeds_own_games)."""
     import io
 
     from PIL import Image

@@ -31,7 +31,7 @@ class AgentEnsemble(nn.Module):
     The ensemble holds every seed's whole team (see `experiment.seeds`); rows are seed-major (row m * A + a is
     agent a of seed m). `slots[a]` names the parameter set agent a uses within a seed, so agents can
     share one network (followers with `share_follower_params`) while the batch layout stays per agent.
-    Member m's weights are drawn from `generators[m]` (the global generator when None), in the order a
+    Seed m's weights are drawn from `generators[m]` (the global generator when None), in the order a
     one-seed ensemble draws them, so a seed equals the one-seed ensemble of its seed.
     """
 
@@ -263,7 +263,7 @@ def act(
 
     mode "explore": force tanh + Gaussian noise (clipped to [-1, 1]), command Gumbel-softmax with a
     hard one-hot forward and a soft gradient (straight-through); "train": the same without force noise,
-    for the actor and target updates; "greedy": tanh force, argmax command. Member m's noise comes
+    for the actor and target updates; "greedy": tanh force, argmax command. Seed m's noise comes
     from `generators[m]`.
     """
     A = layout.n_agents
@@ -300,7 +300,7 @@ class Policy(TensorDictModuleBase):
     """The predators' joint policy for collectors and evaluation: observations in, env actions out.
 
     It explores (Gaussian force noise, Gumbel command) under TorchRL's RANDOM exploration type, the
-    collector's default, and acts greedily (tanh, argmax) under DETERMINISTIC. With M n_seeds (seeds)
+    collector's default, and acts greedily (tanh, argmax) under DETERMINISTIC. With M seeds
     the env's batch is M blocks of games, seed-major; block m is played by seed m's actors and
     explores with `generators[m]`.
     """

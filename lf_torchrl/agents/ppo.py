@@ -61,19 +61,17 @@ class Params(nn.Module):
 def heads(commands: bool) -> dict[str, ProbabilisticTensorDictModule]:
     """Each group's distribution over its actions, from the parameters `Params` wrote: the leader's force and
     command as one composite distribution (one log-prob per head), or its force alone under non-COM."""
+    if not commands:
+        return {"leader": force_head("leader"), "followers": force_head("followers")}
     leader = {("leader", "action"): TanhNormal, ("leader", "command"): OneHotCategorical}
-    return {
-        "leader": ProbabilisticTensorDictModule(
-            in_keys=["params"],
-            out_keys=list(leader),
-            distribution_class=CompositeDistribution,
-            distribution_kwargs={"distribution_map": leader},
-            return_log_prob=True,
-        )
-        if commands
-        else force_head("leader"),
-        "followers": force_head("followers"),
-    }
+    composite = ProbabilisticTensorDictModule(
+        in_keys=["params"],
+        out_keys=list(leader),
+        distribution_class=CompositeDistribution,
+        distribution_kwargs={"distribution_map": leader},
+        return_log_prob=True,
+    )
+    return {"leader": composite, "followers": force_head("followers")}
 
 
 def force_head(group: str) -> ProbabilisticTensorDictModule:

@@ -169,6 +169,11 @@ def reward_case(name: str) -> RewardConfig:
     """The reward setting called `name` (case1, case2, case3, noncom: paper Table III), as its
     `conf/reward/<name>.yaml` gives it."""
     path = CONF_DIR / "reward" / f"{name}.yaml"
+    if not path.parent.is_dir():
+        raise FileNotFoundError(
+            f"{path.parent}: no reward settings there; lf-torchrl reads its config groups from the checkout's "
+            "conf/ (install it with pip install -e . from a clone)"
+        )
     if not path.is_file():
         cases = sorted(p.stem for p in path.parent.glob("*.yaml"))
         raise ValueError(f"reward={name!r} is not a reward case: one of {cases}")
