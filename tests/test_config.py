@@ -119,7 +119,9 @@ def test_help_offers_the_groups_a_user_picks_and_not_the_schemas() -> None:
     import subprocess
     import sys
 
-    out = subprocess.run([sys.executable, "-m", "lf_torchrl.train", "--help"], capture_output=True, text=True, timeout=300)
+    out = subprocess.run(
+        [sys.executable, "-m", "lf_torchrl.train", "--help"], capture_output=True, text=True, timeout=300
+    )
     assert out.returncode == 0, out.stderr
     groups = out.stdout.split("== Configuration groups ==")[1].split("== Config ==")[0]
     assert "algo: iddpg, ippo, maddpg, mappo\n" in groups and "reward: case1, case2, case3, noncom\n" in groups
