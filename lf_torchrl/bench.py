@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 from pathlib import Path
 
 import torch
@@ -24,6 +25,18 @@ from lf_torchrl.cli import user_errors
 
 
 @user_errors("lf-bench")
+def logs_to_stderr() -> None:
+    """TorchRL logs to stdout (its storages' "Initialized ..." lines): move it to stderr, so that stdout is the
+    JSON alone (`lf-bench train | jq`)."""
+    import logging
+
+    import torchrl  # noqa: F401  (installs its handler)
+
+    for handler in logging.getLogger("torchrl").handlers:
+        if isinstance(handler, logging.StreamHandler) and handler.stream in (sys.stdout, sys.__stdout__):
+            handler.setStream(sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
         prog="lf-bench", description=__doc__, formatter_class=argparse.RawTextHelpFormatter
@@ -51,6 +64,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.device.startswith("cuda") and not torch.cuda.is_available():
         parser.error(f"--device {args.device}: CUDA is not available on this machine")
     torch.set_num_threads(args.threads)
+    logs_to_stderr()
     if args.what == "env":
         result = env_benchmark(args)
     elif any(o in ("algo=mappo", "algo=ippo") for o in args.overrides):  # the on-policy loop
