@@ -24,7 +24,6 @@ from lf_torchrl.benchmarks.on_policy import on_policy_benchmark
 from lf_torchrl.cli import user_errors
 
 
-@user_errors("lf-bench")
 def logs_to_stderr() -> None:
     """TorchRL logs to stdout (its storages' "Initialized ..." lines): move it to stderr, so that stdout is the
     JSON alone (`lf-bench train | jq`)."""
@@ -37,6 +36,7 @@ def logs_to_stderr() -> None:
             handler.setStream(sys.stderr)
 
 
+@user_errors("lf-bench")
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
         prog="lf-bench", description=__doc__, formatter_class=argparse.RawTextHelpFormatter
