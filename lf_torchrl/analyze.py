@@ -28,7 +28,7 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
 from lf_torchrl.captures import RandomPolicy, captured, greedy_rollout
-from lf_torchrl.cli import parse_args, user_errors
+from lf_torchrl.cli import parse_args, set_threads, user_errors
 from lf_torchrl.env import prey as prey_rules
 from lf_torchrl.env.leader_follower import N_COMMANDS, LeaderFollowerEnv
 from lf_torchrl.evaluate import EVAL_SEED, finished_runs
@@ -245,12 +245,14 @@ class AnalyzeArgs:
     run: str | None = None  # a run dir or a policy file
     sweep: str | None = None  # every finished run under it
     games: int = 1000
+    threads: int = 0  # torch threads (0: torch's default, every core); 1 beside a training
 
 
 @user_errors("lf-analyze")
 def main(argv: list[str] | None = None) -> None:
     """`lf-analyze run=<dir or policy file> | sweep=<dir> [games=1000] [env.<key>=<value> ...]`."""
     a, overrides = parse_args(argv, AnalyzeArgs, "lf-analyze", free=("env.",))
+    set_threads(a.threads, "lf-analyze")
     if overrides:
         print(f"[lf-analyze] in another game: {' '.join(f'{k}={v}' for k, v in overrides.items())}", file=sys.stderr)
     if (a.run is None) == (a.sweep is None) or (overrides and a.run is None):

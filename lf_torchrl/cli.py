@@ -104,6 +104,16 @@ def _compact_hydra_errors(func: Callable[[], Any], tool: str) -> Any:
         raise SystemExit(2) from None
 
 
+def set_threads(threads: int, tool: str) -> None:
+    """A command's `threads=N`: torch's intra-op threads (0: torch's default, every core)."""
+    import torch
+
+    if threads < 0:
+        raise ValueError(f"threads={threads} is not allowed: 0 (every core) or a positive count ({tool})")
+    if threads:
+        torch.set_num_threads(threads)
+
+
 def require_device(device: str) -> None:
     """Refuse a CUDA device where torch sees none, before any work."""
     import torch

@@ -23,7 +23,7 @@ from omegaconf import OmegaConf
 
 from lf_torchrl import checkpoint
 from lf_torchrl.captures import RandomPolicy, capture_stats
-from lf_torchrl.cli import parse_args, user_errors
+from lf_torchrl.cli import parse_args, set_threads, user_errors
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 from lf_torchrl.policies import export, load_trained, output_path, untrained_team
 
@@ -41,6 +41,7 @@ class EvaluateArgs:
     video: int | None = None  # this many greedy games as a GIF
     beside_random: bool = False  # with video: random predators in the same games beside them
     export: str | None = None  # write the run's actors to this policy file
+    threads: int = 0  # torch threads (0: torch's default, every core); 1 beside a training
 
 
 def video_run(
@@ -111,6 +112,7 @@ def main(argv: list[str] | None = None) -> None:
     """`lf-evaluate run=<dir or policy file> | sweep=<dir> [episodes=2000] [seed=...] [env.<key>=<value> ...]`;
     `run=... video=K [beside_random=true]`; `run=<dir> export=<policy file>`. lf-train's override grammar."""
     a, overrides = parse_args(argv, EvaluateArgs, "lf-evaluate", free=("env.",))
+    set_threads(a.threads, "lf-evaluate")
     default = EvaluateArgs()
     given = {k for k, v in OmegaConf.to_container(a).items() if v != getattr(default, k)}
     if overrides:
@@ -122,7 +124,7 @@ def main(argv: list[str] | None = None) -> None:
             "[env.<key>=<value> with run=], or lf-evaluate run=... video=K [beside_random=true], or "
             f"lf-evaluate run=<run dir> export=<policy file>; got {' '.join(sys.argv[1:] if argv is None else argv)}"
         )
-    if a.export is not None and (overrides or given - {"run", "export"}):
+    if a.export is not None and (overrides or given - {"run", "export", "threads"}):
         raise ValueError(f"export= writes the run's actors as they are: no other argument goes with it; got {given}")
     if a.export is not None:
         path = export(Path(a.run), Path(a.export))

@@ -54,6 +54,13 @@ def test_lf_evaluate_writes_eval_json_with_baselines(trained_run: Path) -> None:
     assert result["trained_episodes"] == 16 and len(result["trained"]["trajectories"]) == 4
     again = evaluate_run(trained_run, episodes=40)
     assert again["trained"] == result["trained"]  # a fixed evaluation seed: the same numbers
+    before = torch.get_num_threads()
+    try:  # threads=1 (beside a training) runs on one thread and counts the same
+        main([f"run={trained_run}", "episodes=40", "threads=1"])
+        assert torch.get_num_threads() == 1
+        assert json.loads((trained_run / "eval.json").read_text())["trained"] == result["trained"]
+    finally:
+        torch.set_num_threads(before)
 
 
 def test_lf_evaluate_refuses_bad_arguments(tmp_path: Path, capsys) -> None:
@@ -64,6 +71,7 @@ def test_lf_evaluate_refuses_bad_arguments(tmp_path: Path, capsys) -> None:
         (["episodes=40"], "usage: lf-evaluate"),
         ([f"sweep={tmp_path}"], "no finished run"),
         ([f"run={tmp_path}"], "checkpoint.pt: no checkpoint there"),
+        (["run=x", "threads=-1"], "threads=-1 is not allowed"),
     ):
         with pytest.raises(SystemExit) as exit_:
             main(argv)
