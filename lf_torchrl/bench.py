@@ -57,13 +57,22 @@ def main(argv: list[str] | None = None) -> None:
     train.add_argument("--rounds", type=int, default=10, help="update rounds per timed window")
     train.add_argument("--windows", type=int, default=7, help="alternating timed windows; the median is reported")
     train.add_argument("--device", default="cpu")
-    train.add_argument("--threads", type=int, default=os.cpu_count() or 1, help="torch intra-op threads")
+    train.add_argument(
+        "--threads", type=int, default=os.cpu_count() or 1, help="torch intra-op threads (0: as lf-train threads=0)"
+    )
+    train.add_argument(
+        "--beside-busy",
+        action="store_true",
+        help="also time each round alone and beside one busy process, windows alternated (off-policy)",
+    )
     train.add_argument("--out", type=Path, help="also write the JSON here")
     train.add_argument("overrides", nargs="*", help="Hydra overrides of the paper config, e.g. experiment.num_envs=200")
     args = parser.parse_args(argv)
     if args.device.startswith("cuda") and not torch.cuda.is_available():
         parser.error(f"--device {args.device}: CUDA is not available on this machine")
-    torch.set_num_threads(args.threads)
+    if args.threads < 0:
+        parser.error(f"--threads {args.threads}: 0 (the free cores, as lf-train threads=0) or a positive count")
+    torch.set_num_threads(args.threads or os.cpu_count() or 1)
     logs_to_stderr()
     if args.what == "env":
         result = env_benchmark(args)

@@ -14,7 +14,8 @@ from runs import TINY
 def test_lf_bench_train_times_the_off_policy_round_and_prints_json_alone(tmp_path) -> None:
     overrides = [o for o in TINY if not o.startswith(("logger", "experiment.eval", "experiment.checkpoint"))]
     out = tmp_path / "train.json"
-    argv = ["train", "--seeds", "2", "--windows", "1", "--batches", "1", "--rounds", "2", "--threads", "1"]
+    argv = ["train", "--seeds", "2", "--windows", "2", "--batches", "1", "--rounds", "2", "--threads", "1"]
+    argv.append("--beside-busy")
     cmd = [sys.executable, "-m", "lf_torchrl.bench", *argv, "--out", str(out), *overrides]
     done = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
@@ -32,6 +33,14 @@ def test_lf_bench_train_times_the_off_policy_round_and_prints_json_alone(tmp_pat
         }
         assert all(v >= 0 for v in case["breakdown_s_per_paper_run"].values())
     assert printed["machine"]["torch_threads"] == 1 and "matmul" in printed["machine"]
+    busy = printed["beside_busy"]  # each round alone and beside one busy process, two windows each
+    assert busy["threads"] == 1 and set(busy) == {"threads", *printed["cases"]}
+    for name in printed["cases"]:
+        case = busy[name]
+        assert case["threads_alone"] == case["threads_beside"] == [1, 1]
+        assert case["beside_over_alone"] == pytest.approx(
+            case["round_ms_beside_busy"] / case["round_ms_alone"], rel=0.02
+        )
 
 
 def test_lf_bench_env_compares_the_env_with_mpe2(capsys) -> None:

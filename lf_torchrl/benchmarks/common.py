@@ -4,8 +4,10 @@ limit an update is measured against), and the machine the figures were measured 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import platform
+import signal
 import statistics
 import sys
 import time
@@ -57,6 +59,63 @@ def alternating(built: dict, timer: str, windows: int, scale: float, unit: str) 
             times[name].append(case[timer]())
         log(f"window {w + 1}/{windows}: " + ", ".join(f"{n} {v[-1] * scale:.2f} {unit}" for n, v in times.items()))
     return times
+
+
+class BusyCore:
+    """One competing process that keeps a core busy (a Python spin loop), held stopped (SIGSTOP) except while
+    `busy()` is entered, so that windows alone and beside it can alternate in one run."""
+
+    def __enter__(self) -> BusyCore:
+        import subprocess
+
+        self.proc = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+        os.kill(self.proc.pid, signal.SIGSTOP)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.proc.kill()
+        self.proc.wait()
+
+    @contextlib.contextmanager
+    def busy(self):
+        os.kill(self.proc.pid, signal.SIGCONT)
+        try:
+            time.sleep(0.1)  # running before the window starts
+            yield
+        finally:
+            os.kill(self.proc.pid, signal.SIGSTOP)
+
+
+def alone_and_beside_busy(built: dict, timer: str, windows: int, threads: int) -> dict[str, dict[str, list]]:
+    """Each case's `timer` closure alone and beside one busy process, windows alternated; `threads` 0 picks
+    the thread count as `lf-train threads=0` does (the cores other processes leave free, read before each
+    window), else that fixed count. Per case: seconds and threads of each window, alone and beside."""
+    from lf_torchrl.cores import FreeCores
+
+    cores = FreeCores() if threads == 0 else None
+    out = {name: {"alone": [], "beside": [], "threads_alone": [], "threads_beside": []} for name in built}
+
+    def window(name: str, where: str) -> None:
+        n = threads
+        if cores is not None:  # a fresh look: the last 0.2 s of what the other processes use
+            cores.threads()
+            time.sleep(0.2)
+            n = cores.threads()
+        torch.set_num_threads(n)
+        out[name][where].append(built[name][timer]())
+        out[name][f"threads_{where}"].append(n)
+
+    with BusyCore() as other:
+        for w in range(windows):
+            for name in built:
+                window(name, "alone")
+                with other.busy():
+                    window(name, "beside")
+            log(
+                f"beside a busy process, window {w + 1}/{windows}: "
+                + ", ".join(f"{n} {v['alone'][-1] * 1e3:.1f} / {v['beside'][-1] * 1e3:.1f} ms" for n, v in out.items())
+            )
+    return out
 
 
 def sync(device: str) -> None:
