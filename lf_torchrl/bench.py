@@ -49,7 +49,10 @@ def main(argv: list[str] | None = None) -> None:
     env.add_argument("--mpe2-steps", type=int, default=2000)
     env.add_argument("--compile", action="store_true", help="also time the torch.compile'd step kernel")
     env.add_argument("--device", default="cpu")
-    env.add_argument("--threads", type=int, default=os.cpu_count() or 1, help="torch intra-op threads")
+    env.add_argument(
+        "--threads", type=int, default=os.cpu_count() or 1, help="torch intra-op threads (0: as lf-train threads=0)"
+    )
+    env.add_argument("--beside-busy", action="store_true", help="also time the env alone and beside one busy process")
     env.add_argument("--out", type=Path, help="also write the JSON here")
     train = sub.add_parser("train", help="frames/s, update rounds/s and the projected time of a paper-protocol run")
     train.add_argument("--batches", type=int, default=2, help="timed collector batches (after the warm-up fill)")

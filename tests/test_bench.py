@@ -44,13 +44,17 @@ def test_lf_bench_train_times_the_off_policy_round_and_prints_json_alone(tmp_pat
 
 
 def test_lf_bench_env_compares_the_env_with_mpe2(capsys) -> None:
-    bench.main(
-        ["env", "--num-envs", "1", "4", "--steps", "50", "--windows", "1", "--mpe2-steps", "50", "--threads", "1"]
-    )
+    argv = ["env", "--num-envs", "1", "4", "--steps", "50", "--windows", "1", "--mpe2-steps", "50", "--threads", "1"]
+    bench.main([*argv, "--beside-busy"])
     printed = json.loads(capsys.readouterr().out)
     assert printed["machine"]["torch_threads"] == 1
     assert set(printed["env_steps_per_s"]) == {"1", "4"} and all(v > 0 for v in printed["env_steps_per_s"].values())
     assert printed["mpe2_env_steps_per_s"] > 0
     assert printed["ratio_vs_mpe2"] == pytest.approx(
         printed["env_steps_per_s"]["4"] / printed["mpe2_env_steps_per_s"], rel=0.02
+    )
+    busy = printed["beside_busy"]  # the env alone and beside one busy process
+    assert set(busy) == {"threads", "1", "4"} and busy["4"]["threads_beside"] == [1]
+    assert busy["4"]["time_beside_over_alone"] == pytest.approx(
+        busy["4"]["env_steps_per_s_alone"] / busy["4"]["env_steps_per_s_beside_busy"], rel=0.02
     )

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import statistics
 import time
 
 import numpy as np
 import torch
 
-from lf_torchrl.benchmarks.common import log, rate
+from lf_torchrl.benchmarks.common import alone_and_beside_busy, log, rate
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 
 
@@ -27,10 +28,16 @@ def bench_lf_env(num_envs: int, steps: int, windows: int, device: str, compile_k
         if env.device.type == "cuda":
             torch.cuda.synchronize(env.device)
 
+    def window() -> float:
+        """Seconds of `steps` steps."""
+        tick = time.perf_counter()
+        run(steps)
+        return time.perf_counter() - tick
+
     run(2 * env.cfg.max_steps)  # warm-up: allocator, compile, and a full episode with its resets
     warmup_s = time.perf_counter() - start
     steps_per_s = rate(run, steps, windows) * num_envs
-    return {"env_steps_per_s": steps_per_s, "warmup_s": warmup_s}
+    return {"env_steps_per_s": steps_per_s, "warmup_s": warmup_s, "window": window, "steps": steps}
 
 
 def bench_mpe2(steps: int, windows: int) -> float:
@@ -63,6 +70,7 @@ def env_benchmark(args: argparse.Namespace) -> dict:
         "compiled_env_steps_per_s": {},
         "warmup_s": {},
     }
+    windows = {}  # num_envs -> a closure timing one window of the eager env, for --beside-busy
     for num_envs in args.num_envs:
         # Whole episodes per window, so every window holds its share of resets.
         steps = 50 * max(1, args.steps * 64 // num_envs // 50) if num_envs > 64 else args.steps
@@ -72,6 +80,8 @@ def env_benchmark(args: argparse.Namespace) -> dict:
             result[key][str(num_envs)] = round(fig["env_steps_per_s"])
             result["warmup_s"][f"{num_envs}{'-compiled' if compiled else ''}"] = round(fig["warmup_s"], 2)
             log(f"num_envs={num_envs} compiled={compiled}: {fig['env_steps_per_s']:,.0f} env-steps/s")
+            if not compiled:
+                windows[str(num_envs)] = {"window": fig["window"], "env_steps": fig["steps"] * num_envs}
     if not args.compile:
         del result["compiled_env_steps_per_s"]
     mpe2 = bench_mpe2(args.mpe2_steps, args.windows)
@@ -85,4 +95,22 @@ def env_benchmark(args: argparse.Namespace) -> dict:
             n: round(result["compiled_env_steps_per_s"][n] / result["env_steps_per_s"][n], 2)
             for n in result["env_steps_per_s"]
         }
+    if args.beside_busy:
+        result["beside_busy"] = beside_busy(windows, args)
     return result
+
+
+def beside_busy(built: dict, args: argparse.Namespace) -> dict:
+    """The eager env's env-steps/s alone and beside one busy process, windows alternated."""
+    times = alone_and_beside_busy(built, "window", args.windows, args.threads)
+    out: dict = {"threads": "as lf-train threads=0" if args.threads == 0 else args.threads}
+    for n, t in times.items():
+        alone, beside = statistics.median(t["alone"]), statistics.median(t["beside"])
+        out[n] = {
+            "env_steps_per_s_alone": round(built[n]["env_steps"] / alone),
+            "env_steps_per_s_beside_busy": round(built[n]["env_steps"] / beside),
+            "time_beside_over_alone": round(beside / alone, 2),
+            "threads_alone": t["threads_alone"],
+            "threads_beside": t["threads_beside"],
+        }
+    return out
