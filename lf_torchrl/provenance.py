@@ -4,8 +4,7 @@ together, the machine's matmul kind, and the **footing** that sums them up.
 Two runs share a footing when the same config gives them the same digits: the numerics version of the
 algorithm's training code (`Algorithm.numerics`, bumped exactly when a change moves its digits;
 `tests/test_footing.py` holds the digits of each recorded footing and fails until a change that moves them
-bumps it), the
-precision, and the kind of matmul the machine runs. bf16 digits differ between a CPU with native bf16
+bumps it), the precision, and the kind of matmul the machine runs. bf16 digits differ between a CPU with native bf16
 matmuls (AMX, AVX512-BF16) and one that emulates them, so that is part of the footing too.
 """
 

@@ -3,8 +3,9 @@ one row of float32 (`Transitions`), so that sampling reads one contiguous row a 
 
 Why packed: a TensorDict storage keeps each key in a tensor of its own, and a draw of 1,024 transitions
 out of a million is then one random memory access per key and transition (ten keys here, and the index key
-`TensorDictReplayBuffer` adds): 36 ms for ten seeds' draws against 10 ms from packed rows (2-core Xeon, one
-thread, buffers of 1 M). The indices are TorchRL's `RandomSampler`'s (one `randint` from the seed's own
+`TensorDictReplayBuffer` adds). Ten seeds' draws of 10 x 1,024 each: 75.5 ms per-key against 46.0 ms packed
+with a million stored, 55.4 against 44.9 ms with 100,000 (`scripts/replay_draws.py`; 2-core Xeon, one
+thread). The indices are TorchRL's `RandomSampler`'s (one `randint` from the seed's own
 generator), so a batch holds the same transitions, bit for bit, as a `TensorDictReplayBuffer` would give.
 """
 

@@ -136,8 +136,7 @@ def _footing(tested: dict[str, dict], cols: list[str]) -> list[str]:
     lines = ["", "## What trained each column (footing)", ""]
     lines += [
         "A footing is the numerics version of the algorithm's training code, the precision and the machine's "
-        "matmul kind "
-        "(`summary.json` -> `provenance`; `lf_torchrl/provenance.py`): runs on one footing differ only by "
+        "matmul kind (`summary.json` -> `provenance`; `lf_torchrl/provenance.py`): runs on one footing differ only by "
         "their config. A column whose runs stand on more than one is named **mixed**.",
         "",
         "| column | footing: runs |",

@@ -55,6 +55,6 @@ def test_lf_bench_env_compares_the_env_with_mpe2(capsys) -> None:
     )
     busy = printed["beside_busy"]  # the env alone and beside one busy process
     assert set(busy) == {"threads", "1", "4"} and busy["4"]["threads_beside"] == [1]
-    assert busy["4"]["time_beside_over_alone"] == pytest.approx(
+    assert busy["4"]["beside_over_alone"] == pytest.approx(
         busy["4"]["env_steps_per_s_alone"] / busy["4"]["env_steps_per_s_beside_busy"], rel=0.02
     )

@@ -86,6 +86,25 @@ class BusyCore:
             os.kill(self.proc.pid, signal.SIGSTOP)
 
 
+def beside_busy(built: dict, timer: str, windows: int, threads: int) -> dict:
+    """Each case's `timer` closure (seconds of one window) alone and beside one busy process, windows
+    alternated: per case the median seconds of each, their ratio and the threads of every window."""
+    times = alone_and_beside_busy(built, timer, windows, threads)
+    out: dict = {
+        "threads": "as lf-train threads=0 (the free cores, read before each window)" if threads == 0 else threads
+    }
+    for name, t in times.items():
+        alone, beside = statistics.median(t["alone"]), statistics.median(t["beside"])
+        out[name] = {
+            "s_alone": alone,
+            "s_beside_busy": beside,
+            "beside_over_alone": round(beside / alone, 2),
+            "threads_alone": t["threads_alone"],
+            "threads_beside": t["threads_beside"],
+        }
+    return out
+
+
 def alone_and_beside_busy(built: dict, timer: str, windows: int, threads: int) -> dict[str, dict[str, list]]:
     """Each case's `timer` closure alone and beside one busy process, windows alternated; `threads` 0 picks
     the thread count as `lf-train threads=0` does (the cores other processes leave free, read before each

@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import statistics
 import time
 
 import numpy as np
 import torch
 
-from lf_torchrl.benchmarks.common import alone_and_beside_busy, log, rate
+from lf_torchrl.benchmarks.common import beside_busy, log, rate
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 
 
@@ -96,21 +95,14 @@ def env_benchmark(args: argparse.Namespace) -> dict:
             for n in result["env_steps_per_s"]
         }
     if args.beside_busy:
-        result["beside_busy"] = beside_busy(windows, args)
+        result["beside_busy"] = env_beside_busy(windows, args)
     return result
 
 
-def beside_busy(built: dict, args: argparse.Namespace) -> dict:
+def env_beside_busy(built: dict, args: argparse.Namespace) -> dict:
     """The eager env's env-steps/s alone and beside one busy process, windows alternated."""
-    times = alone_and_beside_busy(built, "window", args.windows, args.threads)
-    out: dict = {"threads": "as lf-train threads=0" if args.threads == 0 else args.threads}
-    for n, t in times.items():
-        alone, beside = statistics.median(t["alone"]), statistics.median(t["beside"])
-        out[n] = {
-            "env_steps_per_s_alone": round(built[n]["env_steps"] / alone),
-            "env_steps_per_s_beside_busy": round(built[n]["env_steps"] / beside),
-            "time_beside_over_alone": round(beside / alone, 2),
-            "threads_alone": t["threads_alone"],
-            "threads_beside": t["threads_beside"],
-        }
+    out = beside_busy(built, "window", args.windows, args.threads)
+    for n, case in ((k, v) for k, v in out.items() if k != "threads"):
+        case["env_steps_per_s_alone"] = round(built[n]["env_steps"] / case.pop("s_alone"))
+        case["env_steps_per_s_beside_busy"] = round(built[n]["env_steps"] / case.pop("s_beside_busy"))
     return out

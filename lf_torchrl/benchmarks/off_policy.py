@@ -11,7 +11,7 @@ import time
 import torch
 
 from lf_torchrl.agents.models import JointLayout
-from lf_torchrl.benchmarks.common import alone_and_beside_busy, alternating, bmm_rate, build_cases, layout_of, sync
+from lf_torchrl.benchmarks.common import alternating, beside_busy, bmm_rate, build_cases, layout_of, sync
 
 
 def round_flops(layout: JointLayout, hidden: tuple[int, ...], batch: int, centralised: bool = True) -> dict:
@@ -172,26 +172,14 @@ def train_benchmark(args: argparse.Namespace) -> dict:
             "round_ms_windows": [round(v * 1e3, 2) for v in per_round[name]],
         }
     if args.beside_busy:
-        result["beside_busy"] = beside_busy(built, args)
+        result["beside_busy"] = round_beside_busy(built, args)
     return result
 
 
-def beside_busy(built: dict, args: argparse.Namespace) -> dict:
-    """Each case's round alone and beside one busy process (a spin loop on one core), windows alternated;
-    issue 25's bound: beside it no worse than 2x alone."""
-    times = alone_and_beside_busy(built, "rounds", args.windows, args.threads)
-    out = {
-        "threads": "as lf-train threads=0 (the free cores, read before each window)"
-        if args.threads == 0
-        else args.threads
-    }
-    for name, t in times.items():
-        alone, beside = statistics.median(t["alone"]), statistics.median(t["beside"])
-        out[name] = {
-            "round_ms_alone": round(alone * 1e3, 2),
-            "round_ms_beside_busy": round(beside * 1e3, 2),
-            "beside_over_alone": round(beside / alone, 2),
-            "threads_alone": t["threads_alone"],
-            "threads_beside": t["threads_beside"],
-        }
+def round_beside_busy(built: dict, args: argparse.Namespace) -> dict:
+    """Each case's round alone and beside one busy process (issue 25's bound: beside it no worse than 2x)."""
+    out = beside_busy(built, "rounds", args.windows, args.threads)
+    for case in (v for k, v in out.items() if k != "threads"):
+        case["round_ms_alone"] = round(case.pop("s_alone") * 1e3, 2)
+        case["round_ms_beside_busy"] = round(case.pop("s_beside_busy") * 1e3, 2)
     return out
