@@ -17,11 +17,10 @@ import torch
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
-from runs import tiny_cfg  # noqa: E402  (the real config, composed through Hydra)
-
-from lf_torchrl.config import make_env  # noqa: E402
-from lf_torchrl.learner import transitions  # noqa: E402
-from lf_torchrl.replay import make_buffers, sample_updates  # noqa: E402
+from lf_torchrl.config import make_env
+from lf_torchrl.learner import transitions
+from lf_torchrl.replay import make_buffers, sample_updates
+from runs import tiny_cfg
 
 
 def main() -> None:
