@@ -18,6 +18,7 @@ from omegaconf import DictConfig
 from torchrl.data import ReplayBuffer
 
 from lf_torchrl.algorithms import Algorithm, make_algorithm
+from lf_torchrl.allocator import keep_freed_memory
 from lf_torchrl.config import make_env
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 from lf_torchrl.replay import Transitions, make_buffers
@@ -54,6 +55,7 @@ def population(cfg: DictConfig) -> list[int]:
 
 def build(cfg: DictConfig, seeds: list[int] | None = None) -> Parts:
     """Env, models, loss, optimizers, target updater and replay buffers for `seeds` (default: `population(cfg)`)."""
+    keep_freed_memory()  # every round's activations reuse the last round's pages (lf_torchrl/allocator.py)
     if cfg.threads > 0:
         torch.set_num_threads(cfg.threads)
     seeds = population(cfg) if seeds is None else seeds
