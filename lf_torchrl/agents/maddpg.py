@@ -9,8 +9,8 @@ predator's critic sees both groups. For agent i (SPEC §5, one line per equation
 
 where a_j are the replay buffer's actions and mu_i(o_i) agent i's fresh action. With
 `centralised=False` (IDDPG) Q_i sees only (o_i, a_i). Episodes end by truncation only, so the target
-always bootstraps (`terminated` is False in this game). Targets are soft-updated by
-`torchrl.objectives.SoftUpdate`.
+always bootstraps (`terminated` is False in this game). The target networks are the loss's target
+parameters (TorchRL's `convert_to_functional`), passed to the networks, not swapped in.
 """
 
 from __future__ import annotations
@@ -71,6 +71,10 @@ class MADDPGLoss(LossModule):
         for a, width in enumerate(layout.act_dims):
             own[a, :width] = True
         self.register_buffer("own_outputs", own.unsqueeze(1).repeat(self.n_seeds, 1, 1), persistent=False)
+        columns = torch.full((layout.n_agents, layout.max_act), layout.joint_act)  # IDDPG: each agent's own action
+        for a, slot in enumerate(layout.action_slots()):
+            columns[a, : int(slot.sum())] = slot.nonzero().squeeze(1)
+        self.register_buffer("own_actions", columns[:, None], persistent=False)  # [A, 1, max_act] into joint_act
 
     def actor_parameters(self) -> list[torch.nn.Parameter]:
         """The trainable tensors of every actor (ensembles: row m * A + a is seed m's agent a)."""
@@ -99,9 +103,8 @@ class MADDPGLoss(LossModule):
         """Joint actions [M, A, B, joint_act] as each Q_i takes them, [M * A, B, .]: all (MADDPG) or its own slot."""
         if self.centralised:
             return actions.flatten(0, 1)
-        width = self.layout.max_act
-        own = [actions[:, a][..., self.action_slots[a, 0]] for a in range(self.layout.n_agents)]
-        return torch.stack([F.pad(o, (0, width - o.shape[-1])) for o in own], 1).flatten(0, 1)
+        padded = F.pad(actions, (0, 1))  # a zero column at joint_act, where `own_actions` points for padding
+        return padded.gather(-1, self.own_actions.expand(*actions.shape[:-1], -1)).flatten(0, 1)
 
     # ---------------------------------------------------------------- the losses
 
@@ -112,28 +115,25 @@ class MADDPGLoss(LossModule):
         obs, next_obs = padded_obs(td, layout), padded_obs(td.get("next"), layout)  # [M * A, B, max_obs]
         buffer_actions = joint_action(td, self.commands).unsqueeze(1)  # [M, 1, B, joint_act]
 
+        actor, critic = self.actor, self.critic  # their own weights; a target or frozen copy is passed in
         with torch.no_grad(), self._autocast():
-            with self.target_actor_params.to_module(self.actor):
-                next_actions = act(self.actor(next_obs).float(), layout, "train", 0.0, tau, gens).unsqueeze(1)
-            with self.target_critic_params.to_module(self.critic):
-                observed_next = self.critic.observe(self._critic_inputs(td.get("next"), next_obs))
-                q_next = self.critic(observed_next, self._critic_actions(next_actions.expand(-1, A, -1, -1)))
+            next_actions = act(actor(next_obs, self.target_actor_params).float(), layout, "train", 0.0, tau, gens)
+            next_actions = self._critic_actions(next_actions.unsqueeze(1).expand(-1, A, -1, -1))
+            observed_next = critic.observe(self._critic_inputs(td.get("next"), next_obs), self.target_critic_params)
+            q_next = critic(observed_next, next_actions, self.target_critic_params)
         q_next = q_next.float().unflatten(0, (-1, A))  # [M, A, B, 1]
         terminated = td.get(("next", "terminated")).to(q_next.dtype).unsqueeze(1)  # [M, 1, B, 1]: always 0 here
         target = self._rewards(td) + self.gamma * (1.0 - terminated) * q_next
 
         with self._autocast():
-            with self.critic_params.to_module(self.critic):
-                observed = self.critic.observe(self._critic_inputs(td, obs))
-                q = self.critic(observed, self._critic_actions(buffer_actions.expand(-1, A, -1, -1)))
-            with self.actor_params.to_module(self.actor):
-                raw = self.actor(obs).float()  # the heads (tanh, Gumbel) run in fp32
+            observed = critic.observe(self._critic_inputs(td, obs))
+            q = critic(observed, self._critic_actions(buffer_actions.expand(-1, A, -1, -1)))
+            raw = actor(obs).float()  # the heads (tanh, Gumbel) run in fp32
             fresh = act(raw, layout, "train", 0.0, tau, gens).unsqueeze(1)  # [M, 1, B, joint_act]
             # Agent i's critic gets agent i's fresh action and everyone else's from the buffer; the critic is
             # frozen here (detached weights and observation term), so this loss trains the actors only.
             mixed = torch.where(self.action_slots, fresh, buffer_actions)  # [M, A, B, joint_act]
-            with self.critic_params.detach().to_module(self.critic):
-                q_fresh = self.critic(observed.detach(), self._critic_actions(mixed))
+            q_fresh = critic(observed.detach(), self._critic_actions(mixed), self.critic_params.detach())
         q, q_fresh = q.float(), q_fresh.float()
         critic_loss = (q - target.flatten(0, 1)).pow(2).mean((1, 2))  # [M * A]
         reg = (raw.pow(2) * self.own_outputs).sum(-1) / self.own_outputs.sum(-1)  # [M * A, B]
@@ -163,7 +163,6 @@ def clip_grad_norm_per_agent(params, max_norm: float, per_tensor: bool = False) 
     grads = [p.grad for p in params if p.grad is not None]
     sq = torch.stack([g.pow(2).flatten(1).sum(1) for g in grads])  # [tensors, slots]
     norms = sq.sqrt() if per_tensor else sq.sum(0, keepdim=True).sqrt().expand_as(sq)
-    scale = (max_norm / (norms + 1e-6)).clamp(max=1.0)
-    for g, s in zip(grads, scale, strict=True):
-        g.mul_(s.view(-1, *([1] * (g.dim() - 1))))
+    scale = (max_norm / (norms + 1e-6)).clamp_(max=1.0)
+    torch._foreach_mul_(grads, [s.view(-1, *([1] * (g.dim() - 1))) for g, s in zip(grads, scale, strict=True)])
     return norms

@@ -63,10 +63,17 @@ class AgentEnsemble(nn.Module):
             self.weights.append(nn.Parameter(w.flatten(0, 1)))
             self.biases.append(nn.Parameter(b.flatten(0, 1)))
 
-    def layer(self, i: int) -> tuple[torch.Tensor, torch.Tensor]:
-        """Weight [M * A, in, out] and bias [M * A, 1, out] of layer `i`, one slice per agent."""
-        w, b = self.weights[i], self.biases[i]
-        if self.shared:
+    def layer(
+        self, i: int, params: TensorDictBase | None = None, per_slot: bool = False
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Weight [M * A, in, out] and bias [M * A, 1, out] of layer `i`, one slice per agent (per parameter
+        slot with `per_slot`): this module's, or those of `params` (a copy of its parameters keyed as its state
+        dict: a loss's target or detached one)."""
+        if params is None:
+            w, b = self.weights[i], self.biases[i]
+        else:
+            w, b = params.get(("weights", str(i))), params.get(("biases", str(i)))
+        if self.shared and not per_slot:
             M = self.n_seeds
             w, b = (
                 w.unflatten(0, (M, -1))[:, self.slots].flatten(0, 1),
@@ -74,15 +81,17 @@ class AgentEnsemble(nn.Module):
             )
         return w, b
 
-    def forward(self, x: torch.Tensor, start: int = 0, per_slot: bool = False) -> torch.Tensor:
-        """Layers from `start` on; with `start=1`, x is the first layer's pre-activation [M * A, B, hidden].
-        `per_slot`: x is one input per parameter slot, [M * slots, B, .] (agents that share a network and see
-        the same input need it once)."""
+    def forward(
+        self, x: torch.Tensor, start: int = 0, per_slot: bool = False, params: TensorDictBase | None = None
+    ) -> torch.Tensor:
+        """Layers from `start` on; with `start=1`, x is the first layer's pre-activation [M * A, B, hidden] (and
+        is overwritten). `per_slot`: x is one input per parameter slot, [M * slots, B, .] (agents that share a
+        network and see the same input need it once). `params`: run with these weights (see `layer`)."""
         if start:
-            x = F.relu(x)
+            x = x.relu_()  # in place: the pre-activation is the caller's fresh sum, needed by no backward
         last = len(self.weights) - 1
         for i in range(start, last + 1):
-            w, b = (self.weights[i], self.biases[i]) if per_slot else self.layer(i)
+            w, b = self.layer(i, params, per_slot)
             x = torch.baddbmm(b, x, w)
             if i < last:
                 x = x.relu_()  # in place: baddbmm's backward does not need its output
@@ -164,8 +173,9 @@ class Actors(nn.Module):
         slots = agent_slots(layout.n_agents, share_follower_params)
         self.net = AgentEnsemble(slots, layout.max_obs, layout.max_act, hidden, n_seeds, generators)
 
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return self.net(obs)
+    def forward(self, obs: torch.Tensor, params: TensorDictBase | None = None) -> torch.Tensor:
+        """`params`: run with these weights (keyed as this module's state dict: a loss's target actors)."""
+        return self.net(obs, params=None if params is None else params.get("net"))
 
 
 class Critics(nn.Module):
@@ -192,19 +202,26 @@ class Critics(nn.Module):
         slots = agent_slots(layout.n_agents, share_follower_params)
         self.net = AgentEnsemble(slots, self.obs_dim + act_dim, 1, hidden, n_seeds, generators)
 
-    def observe(self, obs: torch.Tensor) -> torch.Tensor:
-        """First-layer pre-activation of the observations, bias in: [M, B, D] (joint) or [M*A, B, D] -> [M*A, B, H]."""
-        w, b = self.net.layer(0)
+    def observe(self, obs: torch.Tensor, params: TensorDictBase | None = None) -> torch.Tensor:
+        """First-layer pre-activation of the observations, bias in: [M * A, B, D] (IDDPG) or [M, B, D] (the joint
+        view, which every agent of a seed reads: one matmul a seed against its agents' weights side by side)
+        -> [M * A, B, H]. `params`: as in `forward`."""
+        w, b = self.net.layer(0, None if params is None else params.get("net"))
         w = w[:, : self.obs_dim]
         if obs.shape[0] == w.shape[0]:  # one input per agent (IDDPG)
             return torch.baddbmm(b, obs, w)
-        M, A = self.n_seeds, self.n_agents  # the joint view: every agent of a seed reads the same input
-        return (obs.unsqueeze(1) @ w.unflatten(0, (M, A))).flatten(0, 1) + b
+        M, A, (D, H) = self.n_seeds, self.n_agents, w.shape[1:]
+        h = torch.bmm(obs, w.unflatten(0, (M, A)).transpose(1, 2).reshape(M, D, A * H))  # [M, B, A * H]
+        return h.unflatten(-1, (A, H)).transpose(1, 2).reshape(M * A, -1, H) + b
 
-    def forward(self, observed: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
-        """Q from `observe(obs)` [M * A, B, H] and actions [M * A, B, act_dim]: [M * A, B, 1]."""
-        w, _ = self.net.layer(0)
-        return self.net(torch.baddbmm(observed, actions, w[:, self.obs_dim :]), start=1)
+    def forward(
+        self, observed: torch.Tensor, actions: torch.Tensor, params: TensorDictBase | None = None
+    ) -> torch.Tensor:
+        """Q from `observe(obs)` [M * A, B, H] and actions [M * A, B, act_dim]: [M * A, B, 1]. `params`: run with
+        these weights (keyed as this module's state dict: a loss's target or detached critics)."""
+        net = None if params is None else params.get("net")
+        w, _ = self.net.layer(0, net)
+        return self.net(torch.baddbmm(observed, actions, w[:, self.obs_dim :]), start=1, params=net)
 
 
 def padded_obs(td: TensorDictBase, layout: JointLayout, n_seeds: int = 1) -> torch.Tensor:
@@ -268,7 +285,7 @@ def act(
     """
     A = layout.n_agents
     raw = raw.unflatten(0, (-1, A))  # [M, A, B, max_act]
-    force = torch.tanh(raw[..., :FORCE])  # [M, A, B, 2]
+    force = torch.tanh(raw[..., :FORCE].contiguous())  # [M, A, B, 2]; tanh of a strided slice is ~15x slower
     if mode == "explore" and noise_std > 0:
         force = (force + noise_std * draw(torch.randn, force.shape, generators, force)).clamp(-1.0, 1.0)
     parts = [force[:, 0]]

@@ -1,7 +1,7 @@
 """MADDPG (centralised critics) and IDDPG (each critic sees its own agent only) for S seeds stacked.
 
 The networks are `agents.models`' ensembles ([S * agents, ...] weights), the loss `agents.maddpg.MADDPGLoss`,
-one fused Adam per role, TorchRL's `SoftUpdate` for the targets. One update (Lowe et al. 2017, Alg. 1):
+one fused Adam per role, the targets soft-updated by one `_foreach_lerp_`. One update (Lowe et al. 2017, Alg. 1):
   y = r + gamma * Q'(o', mu'(o'))       critics:  min (Q(o, a) - y)^2
   actors: max Q(o, mu(o)) (Gumbel straight-through for the command), each agent's gradients clipped
   targets: theta' <- tau * theta + (1 - tau) * theta'
@@ -24,6 +24,24 @@ from lf_torchrl.algorithms.stacking import seed_optimizer, seed_slice, stack_opt
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 
 ACTOR = "actor_params."  # the loss's state-dict prefix of the actors' weights (targets excluded)
+
+
+class FusedSoftUpdate(SoftUpdate):
+    """TorchRL's `SoftUpdate`, theta' <- theta' + tau (theta - theta'), as one `_foreach_lerp_` over every target
+    tensor (`SoftUpdate.step` lerps them one by one: 24 calls a round here)."""
+
+    def __init__(self, loss: MADDPGLoss, tau: float) -> None:
+        super().__init__(loss, tau=tau)
+        self.tau = tau
+        self.sources = [*loss.actor_params.values(True, True), *loss.critic_params.values(True, True)]
+        self.targets = [
+            *(loss.target_actor_params.get(k) for k in loss.actor_params.keys(True, True)),
+            *(loss.target_critic_params.get(k) for k in loss.critic_params.keys(True, True)),
+        ]
+
+    @torch.no_grad()
+    def step(self) -> None:
+        torch._foreach_lerp_(self.targets, self.sources, self.tau)
 
 
 @dataclass
@@ -91,7 +109,7 @@ class MADDPG(Algorithm):
         )
         self.actor_opt = torch.optim.Adam(self.loss.actor_parameters(), lr=cfg.lr_actor, fused=True)
         self.critic_opt = torch.optim.Adam(self.loss.critic_parameters(), lr=cfg.lr_critic, fused=True)
-        self.target_updater = SoftUpdate(self.loss, tau=cfg.tau)
+        self.target_updater = FusedSoftUpdate(self.loss, tau=cfg.tau)
 
     def update(self, batch: TensorDictBase) -> TensorDictBase:
         """One update of every agent's critic and actor (of every seed), then the soft target update."""

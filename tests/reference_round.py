@@ -1,0 +1,121 @@
+"""MADDPG's round as it was before issue 25's faster one (a85ab84, MADDPG numerics 1): the reference that
+the new round's losses, gradients and updates are held to (tests/test_maddpg.py). The same code but for
+names: the loss's networks swapped in with `to_module`, the observation part of the joint critic as a
+broadcast matmul, the force's tanh on a strided slice, each agent's gradient norm tensor by tensor, and
+TorchRL's `SoftUpdate`, tensor by tensor."""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from tensordict import TensorDict, TensorDictBase
+from torchrl.objectives import SoftUpdate
+
+from lf_torchrl.agents.maddpg import MADDPGLoss
+from lf_torchrl.agents.models import FORCE, N_COMMANDS, gumbel_straight_through, joint_action, padded_obs
+
+
+def ensemble(net, x: torch.Tensor, start: int = 0) -> torch.Tensor:
+    if start:
+        x = F.relu(x)
+    last = len(net.weights) - 1
+    for i in range(start, last + 1):
+        w, b = net.layer(i)
+        x = torch.baddbmm(b, x, w)
+        if i < last:
+            x = x.relu_()
+    return x
+
+
+def observe(critic, obs: torch.Tensor) -> torch.Tensor:
+    w, b = critic.net.layer(0)
+    w = w[:, : critic.obs_dim]
+    if obs.shape[0] == w.shape[0]:
+        return torch.baddbmm(b, obs, w)
+    M, A = critic.n_seeds, critic.n_agents
+    return (obs.unsqueeze(1) @ w.unflatten(0, (M, A))).flatten(0, 1) + b
+
+
+def q_value(critic, observed: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+    w, _ = critic.net.layer(0)
+    return ensemble(critic.net, torch.baddbmm(observed, actions, w[:, critic.obs_dim :]), start=1)
+
+
+def act(raw, layout, tau, generators=None) -> torch.Tensor:
+    A = layout.n_agents
+    raw = raw.unflatten(0, (-1, A))
+    force = torch.tanh(raw[..., :FORCE])
+    parts = [force[:, 0]]
+    if layout.act_dims[0] > FORCE:
+        parts.append(gumbel_straight_through(raw[:, 0, :, FORCE : FORCE + N_COMMANDS], tau, generators))
+    parts.append(force[:, 1:].transpose(1, 2).flatten(-2))
+    return torch.cat(parts, -1)
+
+
+def losses(self: MADDPGLoss, td: TensorDictBase) -> TensorDictBase:
+    """The old `MADDPGLoss.forward`, on `self`'s networks."""
+    if td.batch_dims == 1:
+        td = td.unsqueeze(0)
+    layout, A, tau, gens = self.layout, self.layout.n_agents, self.gumbel_tau, self.generators
+    obs, next_obs = padded_obs(td, layout), padded_obs(td.get("next"), layout)
+    buffer_actions = joint_action(td, self.commands).unsqueeze(1)
+
+    with torch.no_grad(), self._autocast():
+        with self.target_actor_params.to_module(self.actor):
+            next_actions = act(ensemble(self.actor.net, next_obs).float(), layout, tau, gens).unsqueeze(1)
+        with self.target_critic_params.to_module(self.critic):
+            observed_next = observe(self.critic, self._critic_inputs(td.get("next"), next_obs))
+            q_next = q_value(self.critic, observed_next, self._critic_actions(next_actions.expand(-1, A, -1, -1)))
+    q_next = q_next.float().unflatten(0, (-1, A))
+    terminated = td.get(("next", "terminated")).to(q_next.dtype).unsqueeze(1)
+    target = self._rewards(td) + self.gamma * (1.0 - terminated) * q_next
+
+    with self._autocast():
+        with self.critic_params.to_module(self.critic):
+            observed = observe(self.critic, self._critic_inputs(td, obs))
+            q = q_value(self.critic, observed, self._critic_actions(buffer_actions.expand(-1, A, -1, -1)))
+        with self.actor_params.to_module(self.actor):
+            raw = ensemble(self.actor.net, obs).float()
+        fresh = act(raw, layout, tau, gens).unsqueeze(1)
+        mixed = torch.where(self.action_slots, fresh, buffer_actions)
+        with self.critic_params.detach().to_module(self.critic):
+            q_fresh = q_value(self.critic, observed.detach(), self._critic_actions(mixed))
+    q, q_fresh = q.float(), q_fresh.float()
+    critic_loss = (q - target.flatten(0, 1)).pow(2).mean((1, 2))
+    reg = (raw.pow(2) * self.own_outputs).sum(-1) / self.own_outputs.sum(-1)
+    actor_loss = -q_fresh.mean((1, 2)) + self.actor_reg * reg.mean(-1)
+    return TensorDict(
+        {
+            "loss_critic": critic_loss.sum(),
+            "loss_actor": actor_loss.sum(),
+            "critic_loss_per_agent": critic_loss,
+            "actor_loss_per_agent": actor_loss,
+        },
+        batch_size=[],
+    )
+
+
+@torch.no_grad()
+def clip_grad_norm_per_agent(params, max_norm: float, per_tensor: bool = False) -> torch.Tensor:
+    grads = [p.grad for p in params if p.grad is not None]
+    sq = torch.stack([g.pow(2).flatten(1).sum(1) for g in grads])
+    norms = sq.sqrt() if per_tensor else sq.sum(0, keepdim=True).sqrt().expand_as(sq)
+    scale = (max_norm / (norms + 1e-6)).clamp(max=1.0)
+    for g, s in zip(grads, scale, strict=True):
+        g.mul_(s.view(-1, *([1] * (g.dim() - 1))))
+    return norms
+
+
+def update(algo, batch: TensorDictBase) -> None:
+    """The old `MADDPG.update` on `algo`'s loss and optimizers, with a `SoftUpdate` of its own."""
+    if not hasattr(algo, "_old_soft_update"):
+        algo._old_soft_update = SoftUpdate(algo.loss, tau=algo.cfg.tau)
+    out = losses(algo.loss, batch)
+    algo.actor_opt.zero_grad(set_to_none=True)
+    algo.critic_opt.zero_grad(set_to_none=True)
+    (out["loss_critic"] + out["loss_actor"]).backward()
+    clip_grad_norm_per_agent(algo.loss.critic_parameters(), algo.cfg.grad_clip, algo.cfg.grad_clip_per_tensor)
+    clip_grad_norm_per_agent(algo.loss.actor_parameters(), algo.cfg.grad_clip, algo.cfg.grad_clip_per_tensor)
+    algo.critic_opt.step()
+    algo.actor_opt.step()
+    algo._old_soft_update.step()

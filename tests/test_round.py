@@ -1,0 +1,70 @@
+"""MADDPG's round (issue 25) against the round it replaced (tests/reference_round.py) on fixed batches: the same
+losses and gradients, and the same weights after updates, so it keeps MADDPG's numerics (1)."""
+
+import pytest
+import reference_round
+import torch
+
+from lf_torchrl.learner import build
+from runs import tiny_cfg
+
+# On a 2-core AVX-512 Xeon both rounds make the same bits, fp32 and bf16, every case below, after five
+# updates too (tests/test_footing.py holds the training's digits). The tolerances admit only what another
+# machine's matmul blocking may reorder: one matmul a seed for the joint observation where the old round
+# made one an agent.
+CASES = {
+    "maddpg": [],
+    "iddpg": ["algo=iddpg"],
+    "shared": ["algo.share_follower_params=true"],
+    "noncom": ["reward=noncom"],
+}
+
+
+def _pair(*overrides: str):
+    """Two identical MADDPG learners of two seeds (weights, generators) and a batch [2, 256] of their games."""
+    cfg = tiny_cfg("experiment.seeds=2", "experiment.num_envs=64", "algo.hidden=[64,64]", *overrides)
+    a, b = build(cfg), build(cfg)
+    with torch.no_grad():
+        td = a.env.rollout(4, a.algorithm.policy, break_when_any_done=False)
+    for g_a, g_b in zip(a.algorithm.generators, b.algorithm.generators, strict=True):
+        g_b.set_state(g_a.get_state())  # the rollout drew exploration noise from a's generators only
+    return a.algorithm, b.algorithm, td.select(*a.transitions.keys).reshape(2, -1)
+
+
+def _grads(loss, out) -> list[torch.Tensor]:
+    params = loss.critic_parameters() + loss.actor_parameters()
+    return list(torch.autograd.grad(out["loss_critic"] + out["loss_actor"], params))
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_losses_and_gradients_equal_the_old_rounds(case: str) -> None:
+    new, old, batch = _pair(*CASES[case])
+    got, want = new.loss(batch), reference_round.losses(old.loss, batch)
+    for key in ("critic_loss_per_agent", "actor_loss_per_agent"):
+        torch.testing.assert_close(got[key], want[key], rtol=1e-5, atol=1e-6)
+    for g_new, g_old in zip(_grads(new.loss, got), _grads(old.loss, want), strict=True):
+        assert g_old.abs().sum() > 0
+        torch.testing.assert_close(g_new, g_old, rtol=1e-4, atol=1e-6)
+
+
+@pytest.mark.parametrize("case", ["maddpg", "iddpg"])
+def test_updates_equal_the_old_rounds(case: str) -> None:
+    """Clip, Adam and the soft update too: five updates from the same start end at the same weights and targets."""
+    new, old, batch = _pair(*CASES[case])
+    start = {k: v.clone() for k, v in new.loss.state_dict().items()}
+    for _ in range(5):
+        new.update(batch)
+        reference_round.update(old, batch)
+    got, want = new.loss.state_dict(), old.loss.state_dict()
+    for key, value in want.items():
+        assert not torch.equal(value, start[key]), key  # every tensor moved (targets included)
+        torch.testing.assert_close(got[key], value, rtol=1e-5, atol=1e-5, msg=key)
+
+
+def test_bf16_losses_and_gradients_equal_the_old_rounds() -> None:
+    new, old, batch = _pair("algo.precision=bf16")
+    got, want = new.loss(batch), reference_round.losses(old.loss, batch)
+    for key in ("critic_loss_per_agent", "actor_loss_per_agent"):
+        torch.testing.assert_close(got[key], want[key], rtol=1e-3, atol=1e-4)  # one bf16 rounding (~4e-3) apart
+    for g_new, g_old in zip(_grads(new.loss, got), _grads(old.loss, want), strict=True):
+        torch.testing.assert_close(g_new, g_old, rtol=1e-2, atol=1e-3)
