@@ -231,12 +231,14 @@ def padded_obs(td: TensorDictBase, layout: JointLayout, n_seeds: int = 1) -> tor
     """
     leader = td.get(("leader", "observation"))  # [.., 1, D_L]
     followers = td.get(("followers", "observation"))  # [.., n, D_F]
-    width = layout.max_obs
-    obs = torch.cat(
-        [F.pad(leader, (0, width - leader.shape[-1])), F.pad(followers, (0, width - followers.shape[-1]))], -2
-    )
-    obs = obs.reshape(n_seeds, -1, *obs.shape[-2:]) if obs.dim() == 3 else obs  # [M, B, A, max_obs]
-    return obs.transpose(1, 2).flatten(0, 1)
+    if leader.dim() == 3:  # [M * B, .., D]
+        leader, followers = (x.reshape(n_seeds, -1, *x.shape[1:]) for x in (leader, followers))
+    M, B = leader.shape[:2]
+    # written once into place (a pad, a concatenation and a transpose would copy it three times)
+    obs = leader.new_zeros(M, layout.n_agents, B, layout.max_obs)
+    obs[:, :1, :, : leader.shape[-1]] = leader.transpose(1, 2)
+    obs[:, 1:, :, : followers.shape[-1]] = followers.transpose(1, 2)
+    return obs.flatten(0, 1)
 
 
 def joint_obs(td: TensorDictBase) -> torch.Tensor:
