@@ -5,7 +5,9 @@ Why packed: a TensorDict storage keeps each key in a tensor of its own, and a dr
 out of a million is then one random memory access per key and transition (ten keys here, and the index key
 `TensorDictReplayBuffer` adds). Ten seeds' draws of 10 x 1,024 each: 75.5 ms per-key against 46.0 ms packed
 with a million stored, 55.4 against 44.9 ms with 100,000 (`scripts/replay_draws.py`; 2-core Xeon, one
-thread). The indices are TorchRL's `RandomSampler`'s (one `randint` from the seed's own
+thread). Gathered into one block for all seeds (`sample_updates`) instead of sampled a seed and stacked:
+118.4 against 165.4 ms with 100,000 stored (1.40x; per-key 178.2 ms; the same script, beside a benchmark
+on the other core). The indices are TorchRL's `RandomSampler`'s (one `randint` from the seed's own
 generator), so a batch holds the same transitions, bit for bit, as a `TensorDictReplayBuffer` would give.
 """
 
@@ -71,9 +73,19 @@ def extend(buffers: list[ReplayBuffer], transitions: Transitions, batch: TensorD
 def sample_updates(
     buffers: list[ReplayBuffer], transitions: Transitions, updates: int, batch_size: int
 ) -> TensorDictBase:
-    """`updates` batches for every seed, each seed's from its own buffer: [updates, seeds, batch_size]."""
-    rows = torch.stack([b.sample(updates * batch_size).unflatten(0, (updates, batch_size)) for b in buffers], 1)
-    return transitions.unpack(rows)
+    """`updates` batches for every seed, each seed's from its own buffer: [updates, seeds, batch_size].
+
+    Each buffer's sampler draws its indices (TorchRL's `RandomSampler`, from the seed's generator), and its rows
+    are gathered straight into one block for all seeds: a draw is one `index_select` a seed and no stacking
+    (`buffer.sample` reads into a new tensor a seed, which a stack then copies again: 2.3x slower here).
+    """
+    n = updates * batch_size
+    storage = buffers[0].storage
+    block = torch.empty(len(buffers), n, transitions.width, device=storage.device)  # [seeds, draws, width]
+    for rows, buffer in zip(block, buffers, strict=True):
+        index, _ = buffer.sampler.sample(buffer.storage, n)
+        torch.index_select(buffer.storage._storage, 0, index, out=rows)  # the storage's [size, width] rows
+    return transitions.unpack(block.unflatten(1, (updates, batch_size)).transpose(0, 1))
 
 
 def packed_state(state: dict, transitions: Transitions) -> dict:

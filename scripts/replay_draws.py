@@ -1,5 +1,7 @@
-"""Draws from ten seeds' replay buffers: TorchRL's `TensorDictReplayBuffer` (one tensor a key) against this
-project's packed rows (`lf_torchrl/replay.py`), the same transitions, windows alternated in one process.
+"""Draws from ten seeds' replay buffers: TorchRL's `TensorDictReplayBuffer` (one tensor a key), packed rows drawn
+by `buffer.sample` a seed and stacked (as `replay.sample_updates` drew them before issue 25's gather), and
+`sample_updates` (one `index_select` a seed into one block); the same transitions, windows alternated in one
+process.
 
     python scripts/replay_draws.py --stored 100000 --updates 10     # the figures in the README's Speed section
     python scripts/replay_draws.py --stored 1000000 --updates 10
@@ -47,6 +49,9 @@ def main() -> None:
     n = args.updates * 1024
     draws = {
         "per_key": lambda: torch.stack([b.sample(n).reshape(args.updates, 1024) for b in per_key], 1),
+        "packed_stacked": lambda: layout.unpack(
+            torch.stack([b.sample(n).unflatten(0, (args.updates, 1024)) for b in packed], 1)
+        ),
         "packed": lambda: sample_updates(packed, layout, args.updates, 1024),
     }
     times = {name: [] for name in draws}
@@ -57,10 +62,11 @@ def main() -> None:
             for _ in range(4):
                 draw()
             times[name].append((time.perf_counter() - start) / 4 * 1e3)
-    old, new = (statistics.median(times[k]) for k in ("per_key", "packed"))
+    old, stacked, new = (statistics.median(times[k]) for k in ("per_key", "packed_stacked", "packed"))
     print(
         f"{args.seeds} seeds, {len(per_key[0]):,} stored, draws of {args.updates} x 1,024: per-key {old:.1f} ms, "
-        f"packed {new:.1f} ms, {old / new:.2f}x"
+        f"packed and stacked {stacked:.1f} ms, packed into one block {new:.1f} ms ({old / new:.2f}x per-key, "
+        f"{stacked / new:.2f}x stacked)"
     )
 
 
