@@ -5,7 +5,8 @@ defaults, a freed block that large is unmapped or trimmed from the heap's top, s
 come back as fresh pages that the kernel faults in and zeroes: 7,400-13,500 minor page faults a 10-seed
 MADDPG round here (2-core Xeon, `getrusage`), 0-160 with the heap kept. It is what PyTorch's CPU tuning
 guides get by preloading jemalloc or tcmalloc, without a library to install. Where tensors live moves no
-digit. Elsewhere than glibc (macOS, musl) it does nothing.
+digit. The price: a process keeps its peak heap until it exits (a training's peak is its steady state).
+Elsewhere than glibc (macOS, musl) it does nothing.
 """
 
 from __future__ import annotations
@@ -27,4 +28,5 @@ def keep_freed_memory() -> bool:
     if platform.libc_ver()[0] != "glibc":
         return False
     libc = ctypes.CDLL(ctypes.util.find_library("c"))
-    return all(libc.mallopt(option, value) == 1 for option, value in SETTINGS.items())
+    applied = [libc.mallopt(option, value) == 1 for option, value in SETTINGS.items()]  # each, even if one fails
+    return all(applied)

@@ -77,11 +77,13 @@ def sample_updates(
 
     Each buffer's sampler draws its indices (TorchRL's `RandomSampler`, from the seed's generator), and its rows
     are gathered straight into one block for all seeds: a draw is one `index_select` a seed and no stacking
-    (`buffer.sample` reads into a new tensor a seed, which a stack then copies again: 2.3x slower here).
+    (`buffer.sample` reads into a new tensor a seed, which a stack then copies again: 1.40x slower here). What
+    `buffer.sample` adds around its sampler is not needed here: `make_buffers`' buffers have no transform,
+    no prefetch and one thread drawing.
     """
     n = updates * batch_size
     storage = buffers[0].storage
-    block = torch.empty(len(buffers), n, transitions.width, device=storage.device)  # [seeds, draws, width]
+    block = torch.empty(len(buffers), n, transitions.width, dtype=torch.float32, device=storage.device)
     for rows, buffer in zip(block, buffers, strict=True):
         index, _ = buffer.sampler.sample(buffer.storage, n)
         torch.index_select(buffer.storage._storage, 0, index, out=rows)  # the storage's [size, width] rows

@@ -1,11 +1,10 @@
 """glibc keeps the memory a round frees: a round's pattern of large allocations faults far fewer pages."""
 
+import platform
 import subprocess
 import sys
 
 import pytest
-
-from lf_torchrl.allocator import keep_freed_memory
 
 # A round's shape: eight 10 MB activations, half freed, two larger ones, all freed; minor faults a round.
 ROUNDS = """
@@ -30,7 +29,7 @@ def faults_per_round(mode: str) -> float:
     return float(out.stdout)
 
 
-@pytest.mark.skipif(not keep_freed_memory(), reason="not glibc: malloc's settings are the platform's own")
+@pytest.mark.skipif(platform.libc_ver()[0] != "glibc", reason="not glibc: malloc's settings are the platform's own")
 def test_a_kept_heap_faults_far_fewer_pages_than_glibcs_defaults() -> None:
     default, kept = faults_per_round("default"), faults_per_round("keep")
     assert default > 2_000  # 10 MB blocks handed back to the kernel and faulted in again (~18,000 measured)

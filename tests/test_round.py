@@ -47,7 +47,7 @@ def test_losses_and_gradients_equal_the_old_rounds(case: str) -> None:
         torch.testing.assert_close(g_new, g_old, rtol=1e-4, atol=1e-6)
 
 
-@pytest.mark.parametrize("case", ["maddpg", "iddpg"])
+@pytest.mark.parametrize("case", list(CASES))
 def test_updates_equal_the_old_rounds(case: str) -> None:
     """Clip, Adam and the soft update too: five updates from the same start end at the same weights and targets."""
     new, old, batch = _pair(*CASES[case])

@@ -65,16 +65,16 @@ class MADDPGLoss(LossModule):
         self.precision, self.generators = precision, generators
         self.convert_to_functional(actors, "actor", create_target_params=True)
         self.convert_to_functional(critics, "critic", create_target_params=True)
-        layout = self.layout
-        self.register_buffer("action_slots", layout.action_slots().unsqueeze(1), persistent=False)  # [A, 1, joint]
+        layout, device = self.layout, actors.net.weights[0].device  # the networks' device: the loss is not moved
+        self.register_buffer("action_slots", layout.action_slots().unsqueeze(1).to(device), persistent=False)
         own = torch.zeros(layout.n_agents, layout.max_act, dtype=torch.bool)  # outputs each agent really uses
         for a, width in enumerate(layout.act_dims):
             own[a, :width] = True
-        self.register_buffer("own_outputs", own.unsqueeze(1).repeat(self.n_seeds, 1, 1), persistent=False)
+        self.register_buffer("own_outputs", own.unsqueeze(1).repeat(self.n_seeds, 1, 1).to(device), persistent=False)
         columns = torch.full((layout.n_agents, layout.max_act), layout.joint_act)  # IDDPG: each agent's own action
         for a, slot in enumerate(layout.action_slots()):
             columns[a, : int(slot.sum())] = slot.nonzero().squeeze(1)
-        self.register_buffer("own_actions", columns[:, None], persistent=False)  # [A, 1, max_act] into joint_act
+        self.register_buffer("own_actions", columns[:, None].to(device), persistent=False)  # [A, 1, max_act]
 
     def actor_parameters(self) -> list[torch.nn.Parameter]:
         """The trainable tensors of every actor (ensembles: row m * A + a is seed m's agent a)."""
