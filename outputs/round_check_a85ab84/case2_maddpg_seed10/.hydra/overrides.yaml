@@ -1,0 +1,4 @@
+- reward=case2
+- seed=10
+- threads=1
+- logger=csv
