@@ -210,9 +210,7 @@ class Critics(nn.Module):
         w = w[:, : self.obs_dim]
         if obs.shape[0] == w.shape[0]:  # one input per agent (IDDPG)
             return torch.baddbmm(b, obs, w)
-        M, A, (D, H) = self.n_seeds, self.n_agents, w.shape[1:]
-        h = torch.bmm(obs, w.unflatten(0, (M, A)).transpose(1, 2).reshape(M, D, A * H))  # [M, B, A * H]
-        return h.unflatten(-1, (A, H)).transpose(1, 2).reshape(M * A, -1, H) + b
+        return shared_input_layer(obs, w, b)
 
     def forward(
         self, observed: torch.Tensor, actions: torch.Tensor, params: TensorDictBase | None = None
@@ -222,6 +220,16 @@ class Critics(nn.Module):
         net = None if params is None else params.get("net")
         w, _ = self.net.layer(0, net)
         return self.net(torch.baddbmm(observed, actions, w[:, self.obs_dim :]), start=1, params=net)
+
+
+def shared_input_layer(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """A first layer whose K networks a seed all read the seed's one input: x [M, B, J], w [M * K, J, H], b [M * K,
+    1, H] -> x W_k + b_k [M * K, B, H], one matmul a seed against the K weights side by side (a bmm a network
+    would first copy x K times)."""
+    M, (J, H) = x.shape[0], w.shape[1:]
+    K = w.shape[0] // M
+    h = torch.bmm(x, w.unflatten(0, (M, K)).transpose(1, 2).reshape(M, J, K * H))  # [M, B, K * H]
+    return h.unflatten(-1, (K, H)).transpose(1, 2).reshape(M * K, -1, H) + b
 
 
 def padded_obs(td: TensorDictBase, layout: JointLayout, n_seeds: int = 1) -> torch.Tensor:

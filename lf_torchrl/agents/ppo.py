@@ -24,7 +24,16 @@ from torch import nn
 from torchrl.envs.utils import ExplorationType, exploration_type
 from torchrl.modules import OneHotCategorical, TanhNormal
 
-from lf_torchrl.agents.models import FORCE, AgentEnsemble, JointLayout, agent_slots, draw, joint_obs, padded_obs
+from lf_torchrl.agents.models import (
+    FORCE,
+    AgentEnsemble,
+    JointLayout,
+    agent_slots,
+    draw,
+    joint_obs,
+    padded_obs,
+    shared_input_layer,
+)
 from lf_torchrl.env.leader_follower import N_COMMANDS
 
 GROUPS = ("leader", "followers")
@@ -103,10 +112,8 @@ class Values(nn.Module):
         # share_follower_params) share its value: one evaluation a parameter slot, its first layer one bmm a seed.
         S = self.net.n_slots
         w, b = self.net.weights[0], self.net.biases[0]  # [M * S, J, H], [M * S, 1, H]
-        J, H = w.shape[1:]
-        w = w.unflatten(0, (M, S)).transpose(1, 2).reshape(M, J, S * H)
-        x = torch.bmm(joint_obs(td).reshape(M, -1, J), w).unflatten(-1, (S, H)).transpose(1, 2).flatten(0, 1)
-        v = self.net(x + b, start=1, per_slot=True).unflatten(0, (M, S))  # [M, S, N, 1]
+        x = shared_input_layer(joint_obs(td).reshape(M, -1, w.shape[1]), w, b)  # [M * S, N, H]
+        v = self.net(x, start=1, per_slot=True).unflatten(0, (M, S))  # [M, S, N, 1]
         if self.net.shared:
             v = v[:, self.net.slots]  # [M, A, N, 1]
         return v.transpose(1, 2)

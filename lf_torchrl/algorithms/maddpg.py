@@ -28,8 +28,8 @@ ACTOR = "actor_params."  # the loss's state-dict prefix of the actors' weights (
 
 class FusedSoftUpdate(SoftUpdate):
     """TorchRL's `SoftUpdate`, theta' <- theta' + tau (theta - theta'), as one `_foreach_lerp_` over the 24 target
-    tensors (`SoftUpdate.step` lerps each role's TensorDict of them: 1.77 ms a step here against 0.07 ms). Every
-    source tensor trains (no frozen part), so every pair is updated."""
+    tensors (`SoftUpdate.step` lerps each role's TensorDict of them: 0.84 ms a step against 0.12 ms, one seed,
+    one thread, timed in one process). Every source tensor trains (no frozen part), so every pair is updated."""
 
     def __init__(self, loss: MADDPGLoss, tau: float) -> None:
         super().__init__(loss, tau=tau)
