@@ -18,9 +18,9 @@ def round_():
     live += [torch.ones(40 * 1024 * 92) for _ in range(2)]
 round_()
 before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
-for _ in range(10):
+for _ in range(40):
     round_()
-print((resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before) / 10)
+print((resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before) / 40)
 """
 
 
@@ -32,5 +32,5 @@ def faults_per_round(mode: str) -> float:
 @pytest.mark.skipif(platform.libc_ver()[0] != "glibc", reason="not glibc: malloc's settings are the platform's own")
 def test_a_kept_heap_faults_far_fewer_pages_than_glibcs_defaults() -> None:
     default, kept = faults_per_round("default"), faults_per_round("keep")
-    assert default > 2_000  # 10 MB blocks handed back to the kernel and faulted in again (~18,000 measured)
-    assert kept < default / 5  # ~800-1,800 measured
+    assert default > 2_000  # 10 MB blocks handed back to the kernel and faulted in again (7,800-11,400 measured)
+    assert kept < default / 5  # 128-512 measured, against 7,800-8,400 (over 10 rounds, up to 2,048: a startup cost)
