@@ -5,7 +5,8 @@ defaults, a freed block that large is unmapped or trimmed from the heap's top, s
 come back as fresh pages that the kernel faults in and zeroes: 9,142-10,714 minor page faults a 10-seed
 MADDPG round here, 260-439 with the heap kept (`scripts/heap_faults.py`, 2-core Xeon). It is what
 PyTorch's CPU tuning guides get by preloading jemalloc or tcmalloc, without a library to install. Where
-tensors live moves no digit. The price: a process keeps its peak heap until it exits (a training's peak is its steady state).
+tensors live moves no digit. The price: a process keeps its peak heap until it exits (a training's peak is
+its steady state).
 Elsewhere than glibc (macOS, musl) it does nothing.
 """
 

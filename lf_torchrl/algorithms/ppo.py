@@ -136,6 +136,9 @@ class MAPPO(Algorithm):
         self.actor_opt = torch.optim.Adam(self.params.parameters(), lr=cfg.lr, fused=True)
         self.critic_opt = torch.optim.Adam(self.values.parameters(), lr=cfg.lr, fused=True)
         self.gradient_steps = 0
+        # The constants `objective` reads, as plain numbers (an OmegaConf lookup would break a compiled graph).
+        self.value_scale, self.entropy_coef = float(cfg.value_scale), float(cfg.entropy_coef)
+        self.bf16 = cfg.precision == "bf16"
 
     # ------------------------------------------------------------------ the update
 
@@ -166,8 +169,8 @@ class MAPPO(Algorithm):
         for g in GROUPS:
             self.done[g](data)
         with self.autocast():
-            now = self.values(data.reshape(M, -1)).float() * self.cfg.value_scale
-            after = self.values(data["next"].reshape(M, -1)).float() * self.cfg.value_scale
+            now = self.values(data.reshape(M, -1)).float() * self.value_scale
+            after = self.values(data["next"].reshape(M, -1)).float() * self.value_scale
         for v, td in ((now, data), (after, data["next"])):
             v = v.unflatten(1, (games, steps))
             td.set(("leader", "state_value"), v[..., :1, :])
@@ -186,7 +189,21 @@ class MAPPO(Algorithm):
 
     def step(self, mb: TensorDictBase) -> TensorDictBase:
         """One gradient step of every seed's actors and values from a minibatch [M, b]."""
-        cfg = self.cfg
+        total, out = self.objective(mb)
+        self.check_finite(out)
+        self.actor_opt.zero_grad(set_to_none=True)
+        self.critic_opt.zero_grad(set_to_none=True)
+        total.sum().backward()  # seeds' losses are separate terms of separate weights: each gets its own gradient
+        for net in (self.params.net, self.values.net):
+            clip_per_agent(net, self.cfg.max_grad_norm)
+        self.actor_opt.step()
+        self.critic_opt.step()
+        self.gradient_steps += 1
+        return TensorDict({k: v.detach() for k, v in out.items()}, [len(self.seeds)])
+
+    def objective(self, mb: TensorDictBase) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """Every seed's total loss [M] and its terms, from a minibatch [M, b]: a pure function of the weights and
+        the minibatch (no config lookups, no Python branch on a tensor), so that `torch.compile` traces it whole."""
         with self.autocast():
             self.params(mb)
             value = self.values(mb)
@@ -197,21 +214,12 @@ class MAPPO(Algorithm):
                 out[f"loss_objective_{g}"] = lo.mean(dim=(1, 2))
         v = value.float()
         target = torch.cat([mb.get(("leader", "value_target")), mb.get(("followers", "value_target"))], -2)
-        out["loss_critic"] = (v - target / cfg.value_scale).pow(2).mean(dim=(1, 2, 3))
+        out["loss_critic"] = (v - target / self.value_scale).pow(2).mean(dim=(1, 2, 3))
         entropy = self.entropy(mb.get("params"))
         out.update(entropy)
-        loss_entropy = -cfg.entropy_coef * sum(entropy.values())
-        self.check_finite(out)
+        loss_entropy = -self.entropy_coef * sum(entropy.values())
         total = out["loss_objective_leader"] + out["loss_objective_followers"] + out["loss_critic"] + loss_entropy
-        self.actor_opt.zero_grad(set_to_none=True)
-        self.critic_opt.zero_grad(set_to_none=True)
-        total.sum().backward()  # seeds' losses are separate terms of separate weights: each gets its own gradient
-        for net in (self.params.net, self.values.net):
-            clip_per_agent(net, cfg.max_grad_norm)
-        self.actor_opt.step()
-        self.critic_opt.step()
-        self.gradient_steps += 1
-        return TensorDict({k: v.detach() for k, v in out.items()}, [len(self.seeds)])
+        return total, out
 
     def entropy(self, params: TensorDictBase) -> dict[str, torch.Tensor]:
         """Per seed: the Gaussians' entropy before the tanh (closed form; TorchRL estimates TanhNormal's by
@@ -240,7 +248,7 @@ class MAPPO(Algorithm):
 
     def autocast(self) -> torch.autocast:
         device = self.params.net.weights[0].device.type
-        return torch.autocast(device, dtype=torch.bfloat16, enabled=self.cfg.precision == "bf16")
+        return torch.autocast(device, dtype=torch.bfloat16, enabled=self.bf16)
 
     def scalars(self, losses: TensorDictBase) -> dict[str, list[float]]:
         return {k: v.tolist() for k, v in losses.items()}

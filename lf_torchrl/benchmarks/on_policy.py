@@ -74,6 +74,14 @@ def ppo_shapes(layout: JointLayout, cfg, rows: int, n_seeds: int) -> list[tuple[
     return [(n, rows, i, o) for n, dims in ((A, actor), (V, values)) for i, o in itertools.pairwise(dims)]
 
 
+def step_flops(layout: JointLayout, cfg, rows: int) -> int:
+    """Matmul FLOPs of one seed's gradient step on `rows` frames: forward, dW everywhere, dX past each network's
+    first layer (an observation needs no gradient)."""
+    layers = len(cfg.hidden) + 1  # of each network
+    shapes = ppo_shapes(layout, cfg, rows, 1)
+    return sum((2 if i % layers == 0 else 3) * 2 * b * m * k * n for i, (b, m, k, n) in enumerate(shapes))
+
+
 def on_policy_benchmark(args: argparse.Namespace) -> dict:
     """MAPPO / IPPO: the whole loop's frames/s (collect, GAE, epochs) and the update's GFLOP/s against the bmm
     rate at its shapes, one seed in fp32 against S seeds in fp32 and bf16, in alternating windows of one run."""
@@ -84,10 +92,7 @@ def on_policy_benchmark(args: argparse.Namespace) -> dict:
     layout = layout_of(cfg)
     frames, algo = built["1_fp32"]["frames"], cfg.algo
     rows = frames // algo.minibatches
-    layers = len(algo.hidden) + 1  # of each network; its first has no dX (an observation needs no gradient)
-    shapes = ppo_shapes(layout, algo, rows, 1)
-    step_flops = sum((2 if i % layers == 0 else 3) * 2 * b * m * k * n for i, (b, m, k, n) in enumerate(shapes))
-    update_flops = step_flops * algo.epochs * algo.minibatches  # one seed; GAE's two value passes left out
+    update_flops = step_flops(layout, algo, rows) * algo.epochs * algo.minibatches  # GAE's value passes left out
     total_frames = cfg.experiment.episodes * cfg.env.max_steps
     result: dict = {
         "benchmark": "train",
