@@ -21,7 +21,7 @@ from lf_torchrl.algorithms import Algorithm, make_algorithm
 from lf_torchrl.allocator import keep_freed_memory
 from lf_torchrl.config import make_env
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
-from lf_torchrl.replay import Transitions, make_buffers
+from lf_torchrl.replay import DrawBlock, Transitions, make_buffers
 
 TRAIN_EVAL_SEED = 1_000_003  # the in-training evaluation replays the same games every time
 
@@ -36,6 +36,7 @@ class Parts:
     buffers: list[ReplayBuffer]  # one per seed (off-policy), of packed transitions; none on-policy
     transitions: Transitions  # what a transition keeps, and its packed layout
     seeds: list[int] = field(default_factory=lambda: [0])
+    draws: DrawBlock = field(default_factory=DrawBlock)  # the block each batch's draws are gathered into
 
 
 def seed_everything(seed: int) -> None:

@@ -9,11 +9,15 @@ thread). Gathered into one block for all seeds (`sample_updates`) instead of sam
 118.4 against 165.4 ms with 100,000 stored (1.40x; per-key 178.2 ms; the same script, beside a benchmark
 on the other core). The indices are TorchRL's `RandomSampler`'s (one `randint` from the seed's own
 generator), so a batch holds the same transitions, bit for bit, as a `TensorDictReplayBuffer` would give.
+The rows sit on 2 MiB pages (`HugePageStorage`): ten seeds' draws from full buffers of a million, 48.8 and 53.7
+ms against 63.3 and 70.8 ms on 4 KiB pages (1.31x; `scripts/huge_pages.py`, a process each, alternated).
 """
 
 from __future__ import annotations
 
+import ctypes
 import math
+import sys
 
 import torch
 from tensordict import TensorDict, TensorDictBase
@@ -58,9 +62,42 @@ class Transitions:
         return out
 
 
+class HugePageStorage(LazyTensorStorage):
+    """TorchRL's `LazyTensorStorage`, its rows on 2 MiB pages where the kernel lends them (Linux's transparent
+    huge pages, asked for with `madvise`; this machine's kernel gives them only when asked). A draw reads rows
+    at random from hundreds of MB a seed, and with 4 KiB pages nearly every row costs a TLB miss. Where the
+    rows live moves no digit."""
+
+    def _init(self, data: torch.Tensor) -> None:
+        super()._init(data)  # allocates the rows (`torch.empty`: no page touched yet)
+        if self._storage.device.type == "cpu":
+            advise_huge_pages(self._storage)
+
+    def load_state_dict(self, state_dict: dict) -> None:
+        """A checkpoint's rows, copied into rows allocated and advised here (TorchRL would clone them)."""
+        rows = state_dict["_storage"]
+        if self._storage is None and isinstance(rows, torch.Tensor) and rows.device.type == "cpu":
+            self._storage = torch.empty_like(rows)
+            advise_huge_pages(self._storage)
+        super().load_state_dict(state_dict)
+
+
+def advise_huge_pages(t: torch.Tensor) -> bool:
+    """`madvise(MADV_HUGEPAGE)` over the whole 2 MiB pages of `t`'s memory; False where that is not on offer."""
+    if not sys.platform.startswith("linux"):
+        return False
+    huge = 1 << 21
+    start = (t.data_ptr() + huge - 1) & ~(huge - 1)
+    end = (t.data_ptr() + t.numel() * t.element_size()) & ~(huge - 1)
+    if end <= start:
+        return False
+    libc = ctypes.CDLL(None, use_errno=True)
+    return libc.madvise(ctypes.c_void_p(start), ctypes.c_size_t(end - start), 14) == 0  # 14: MADV_HUGEPAGE
+
+
 def make_buffers(size: int, device: torch.device, generators: list[torch.Generator]) -> list[ReplayBuffer]:
     """One buffer of `size` packed transitions a seed, drawing from that seed's generator."""
-    return [ReplayBuffer(storage=LazyTensorStorage(size, device=device), generator=g) for g in generators]
+    return [ReplayBuffer(storage=HugePageStorage(size, device=device), generator=g) for g in generators]
 
 
 def extend(buffers: list[ReplayBuffer], transitions: Transitions, batch: TensorDictBase) -> None:
@@ -70,8 +107,26 @@ def extend(buffers: list[ReplayBuffer], transitions: Transitions, batch: TensorD
         buffer.extend(transitions.pack(block))
 
 
+class DrawBlock:
+    """The block a batch's draws are gathered into, kept from one batch to the next (`sample_updates(...,
+    block=)`): 418 MB at ten seeds of the paper config, which malloc, asked for it anew each batch, does not
+    reliably hand back from the freed one, so its pages were faulted in again. A call's draws are views of it:
+    valid until the next call."""
+
+    def __init__(self) -> None:
+        self.rows: torch.Tensor | None = None
+
+    def take(self, seeds: int, n: int, width: int, device: torch.device) -> torch.Tensor:
+        """Rows [seeds, n, width] of the kept block, grown when `n` is more than it holds."""
+        rows = self.rows
+        if rows is None or rows.shape[0] != seeds or rows.shape[1] < n or rows.shape[2] != width:
+            self.rows = rows = None  # the old block freed before its successor is allocated
+            self.rows = rows = torch.empty(seeds, n, width, dtype=torch.float32, device=device)
+        return rows[:, :n]
+
+
 def sample_updates(
-    buffers: list[ReplayBuffer], transitions: Transitions, updates: int, batch_size: int
+    buffers: list[ReplayBuffer], transitions: Transitions, updates: int, batch_size: int, block: DrawBlock | None = None
 ) -> TensorDictBase:
     """`updates` batches for every seed, each seed's from its own buffer: [updates, seeds, batch_size].
 
@@ -79,15 +134,18 @@ def sample_updates(
     are gathered straight into one block for all seeds: a draw is one `index_select` a seed and no stacking
     (`buffer.sample` reads into a new tensor a seed, which a stack then copies again: 1.40x slower here). What
     `buffer.sample` adds around its sampler is not needed here: `make_buffers`' buffers have no transform,
-    no prefetch and one thread drawing.
+    no prefetch and one thread drawing. With `block`, the rows go into that kept block (see `DrawBlock`).
     """
     n = updates * batch_size
-    storage = buffers[0].storage
-    block = torch.empty(len(buffers), n, transitions.width, dtype=torch.float32, device=storage.device)
-    for rows, buffer in zip(block, buffers, strict=True):
+    device = buffers[0].storage.device
+    if block is None:
+        rows_of = torch.empty(len(buffers), n, transitions.width, dtype=torch.float32, device=device)
+    else:
+        rows_of = block.take(len(buffers), n, transitions.width, device)
+    for rows, buffer in zip(rows_of, buffers, strict=True):
         index, _ = buffer.sampler.sample(buffer.storage, n)
         torch.index_select(buffer.storage._storage, 0, index, out=rows)  # the storage's [size, width] rows
-    return transitions.unpack(block.unflatten(1, (updates, batch_size)).transpose(0, 1))
+    return transitions.unpack(rows_of.unflatten(1, (updates, batch_size)).transpose(0, 1))
 
 
 def packed_state(state: dict, transitions: Transitions) -> dict:

@@ -134,7 +134,7 @@ def learn(parts: Parts, batch: TensorDictBase, progress: Progress, algo: DictCon
     losses = None
     if due > 0:
         # Every update due now draws from the same buffers, so one sampling call per seed serves them all.
-        for sample in sample_updates(parts.buffers, parts.transitions, due, algo.batch_size).unbind(0):
+        for sample in sample_updates(parts.buffers, parts.transitions, due, algo.batch_size, parts.draws).unbind(0):
             losses = parts.algorithm.update(sample)
         progress.updates += due
     return losses

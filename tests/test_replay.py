@@ -1,13 +1,19 @@
 """The replay buffers keep each transition as one float32 row (lf_torchrl/replay.py): a draw holds the same
 transitions, bit for bit, as TorchRL's TensorDictReplayBuffer of the same generator, and a checkpoint written
-with the per-key layout loads packed."""
+with the per-key layout loads packed; the rows are advised onto huge pages."""
 
+import resource
+import sys
+from pathlib import Path
+
+import pytest
 import torch
+from tensordict import TensorDict
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from lf_torchrl.config import make_env
 from lf_torchrl.learner import stored_keys, transitions
-from lf_torchrl.replay import extend, make_buffers, packed_state, sample_updates
+from lf_torchrl.replay import DrawBlock, Transitions, extend, make_buffers, packed_state, sample_updates
 from runs import tiny_cfg
 
 
@@ -56,3 +62,74 @@ def test_a_checkpoint_of_the_per_key_layout_loads_packed() -> None:
     rows = layout.unpack(new.storage[torch.arange(120)])
     for key in layout.keys:
         assert torch.equal(rows.get(key), old.storage[torch.arange(120)].get(key)), key
+
+
+def _vm_flags(t: torch.Tensor) -> set[str]:
+    """The kernel's flags of the mapping that holds `t`'s last whole 2 MiB page (/proc/self/smaps)."""
+    huge = 1 << 21
+    addr = ((t.data_ptr() + t.numel() * t.element_size()) & ~(huge - 1)) - huge
+    inside = False
+    for line in Path("/proc/self/smaps").read_text().splitlines():
+        head = line.split()[0]
+        if "-" in head and not head.endswith(":"):
+            lo, hi = (int(x, 16) for x in head.split("-"))
+            inside = lo <= addr < hi
+        elif inside and head == "VmFlags:":
+            return set(line.split()[1:])
+    raise AssertionError(f"no mapping holds {addr:#x}")
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="/proc/self/smaps and madvise are Linux's")
+def test_the_rows_are_advised_onto_huge_pages_also_after_a_checkpoint() -> None:
+    env, batch = _transitions()
+    layout = transitions(env)
+    thp = Path("/sys/kernel/mm/transparent_hugepage/enabled").exists()  # the kernel has huge pages to lend
+    (buffer,) = make_buffers(20_000, torch.device("cpu"), [torch.Generator().manual_seed(3)])  # 16 MB of rows
+    extend([buffer], layout, batch)
+    rows = buffer.storage._storage
+    assert ("hg" in _vm_flags(rows)) == thp  # hg: MADV_HUGEPAGE on this mapping
+    (loaded,) = make_buffers(20_000, torch.device("cpu"), [torch.Generator().manual_seed(3)])
+    loaded.load_state_dict(buffer.state_dict())
+    assert torch.equal(loaded.storage._storage, rows) and len(loaded) == len(buffer)
+    assert ("hg" in _vm_flags(loaded.storage._storage)) == thp
+    a, b = sample_updates([buffer], layout, 2, 8), sample_updates([loaded], layout, 2, 8)  # generators both fresh
+    assert all(torch.equal(a.get(k), b.get(k)) for k in layout.keys)
+
+
+def test_draws_into_a_kept_block_are_the_same_and_reuse_its_memory() -> None:
+    env, batch = _transitions()
+    layout = transitions(env)
+
+    def buffers():
+        return make_buffers(500, torch.device("cpu"), [torch.Generator().manual_seed(s) for s in (4, 5)])
+
+    fresh, kept = buffers(), buffers()
+    for each in (fresh, kept):
+        extend(each, layout, batch)  # games 0-2 are seed 0's, games 3-5 seed 1's
+    block, where = DrawBlock(), []
+    for updates in (3, 2, 3, 5):  # fewer rows than it holds use its start; more grow it
+        want = sample_updates(fresh, layout, updates, 16)
+        got = sample_updates(kept, layout, updates, 16, block)
+        assert got.shape == want.shape == torch.Size([updates, 2, 16])
+        assert all(torch.equal(got.get(k), want.get(k)) for k in layout.keys)
+        assert got.get(layout.keys[0]).untyped_storage().data_ptr() == block.rows.data_ptr()  # views of the block
+        where.append(block.rows.data_ptr())
+    assert where[0] == where[1] == where[2]  # the same block while it is large enough
+
+
+def test_a_kept_block_faults_no_pages_where_a_fresh_one_faults_them_all() -> None:
+    """A batch's draws as one 334 MB block (418 MB at ten seeds of the paper config): allocated anew each batch,
+    it is mmap'd fresh and every page faults in again; the kept block is written in place."""
+    layout = Transitions(TensorDict({"observation": torch.zeros(1, 200), "reward": torch.zeros(1, 4)}, [1]))
+    (buffer,) = make_buffers(1000, torch.device("cpu"), [torch.Generator().manual_seed(0)])
+    buffer.extend(torch.randn(1000, layout.width))
+
+    def faults(block: DrawBlock | None) -> float:
+        sample_updates([buffer], layout, 400, 1024, block)  # 400 updates of 1,024 rows of 816 bytes
+        before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+        for _ in range(3):
+            sample_updates([buffer], layout, 400, 1024, block)
+        return (resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before) / 3
+
+    assert faults(None) > 60_000  # its 81,600 pages (81,601-82,081 measured)
+    assert faults(DrawBlock()) < 1_000

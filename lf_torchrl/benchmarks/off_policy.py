@@ -87,7 +87,7 @@ def _train_case(cfg_overrides: list[str], args: argparse.Namespace) -> dict:
         times["extend"] += (time.perf_counter() - now) * timed
         if timed:
             now = time.perf_counter()
-            sample_updates(parts.buffers, parts.transitions, updates_per_batch, algo.batch_size)
+            sample_updates(parts.buffers, parts.transitions, updates_per_batch, algo.batch_size, parts.draws)
             sync(args.device)
             times["sample"] += time.perf_counter() - now
         tick = time.perf_counter()
