@@ -90,7 +90,8 @@ def test_the_rows_are_advised_onto_huge_pages_also_after_a_checkpoint() -> None:
     assert ("hg" in _vm_flags(rows)) == thp  # hg: MADV_HUGEPAGE on this mapping
     (loaded,) = make_buffers(20_000, torch.device("cpu"), [torch.Generator().manual_seed(3)])
     loaded.load_state_dict(buffer.state_dict())
-    assert torch.equal(loaded.storage._storage, rows) and len(loaded) == len(buffer)
+    n = len(buffer)  # the rows past it were never written (torch.empty): any bits, NaN among them
+    assert len(loaded) == n and torch.equal(loaded.storage._storage[:n], rows[:n])
     assert ("hg" in _vm_flags(loaded.storage._storage)) == thp
     a, b = sample_updates([buffer], layout, 2, 8), sample_updates([loaded], layout, 2, 8)  # generators both fresh
     assert all(torch.equal(a.get(k), b.get(k)) for k in layout.keys)
