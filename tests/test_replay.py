@@ -11,6 +11,7 @@ import torch
 from tensordict import TensorDict
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
+from lf_torchrl.allocator import keep_freed_memory
 from lf_torchrl.config import make_env
 from lf_torchrl.learner import stored_keys, transitions
 from lf_torchrl.replay import DrawBlock, Transitions, extend, make_buffers, packed_state, sample_updates
@@ -121,6 +122,7 @@ def test_draws_into_a_kept_block_are_the_same_and_reuse_its_memory() -> None:
 def test_a_kept_block_faults_no_pages_where_a_fresh_one_faults_them_all() -> None:
     """A batch's draws as one 334 MB block (418 MB at ten seeds of the paper config): allocated anew each batch,
     it is mmap'd fresh and every page faults in again; the kept block is written in place."""
+    keep_freed_memory()  # as `build` sets it for a run: smaller tensors (the indices) reuse the heap
     layout = Transitions(TensorDict({"observation": torch.zeros(1, 200), "reward": torch.zeros(1, 4)}, [1]))
     (buffer,) = make_buffers(1000, torch.device("cpu"), [torch.Generator().manual_seed(0)])
     buffer.extend(torch.randn(1000, layout.width))
