@@ -46,11 +46,13 @@ def test_seeds_trained_together_equal_seeds_trained_alone(tmp_path: Path) -> Non
         for key in b["loss"]:
             assert a["loss"][key].shape == b["loss"][key].shape
             assert torch.allclose(a["loss"][key], b["loss"][key], atol=ATOL), key
-        # A seed's buffer holds its own games' transitions and nothing else.
+        # A seed's buffer holds its own games' transitions and nothing else. The actions' last digits differ,
+        # and the game amplifies them: on an AVX2 EPYC one velocity column drifted 1.8e-4 apart over 15 steps
+        # of one game (a 2-core Xeon with AVX-512 stayed under 1e-4); another seed's games differ by ~0.1-1.
         n = b["buffer"]["_storage"]["_len"]  # rows written (the storage is allocated whole, uninitialised)
         assert a["buffer"]["_storage"]["_len"] == n == 800
         rows_a, rows_b = (x["buffer"]["_storage"]["_storage"][:n] for x in (a, b))  # packed transitions
-        assert rows_a.shape == rows_b.shape and torch.allclose(rows_a, rows_b, atol=1e-4)
+        assert rows_a.shape == rows_b.shape and torch.allclose(rows_a, rows_b, rtol=1e-4, atol=1e-3)
 
 
 def test_one_seeds_loss_never_moves_another_seeds_weights() -> None:
