@@ -3,6 +3,7 @@
 import csv
 from pathlib import Path
 
+import torch
 from hydra import compose, initialize_config_dir
 
 from lf_torchrl.config import CONF_DIR, register_configs
@@ -35,3 +36,14 @@ def metric_rows(run_dir: Path) -> list[dict]:
     """metrics.csv's rows without the wall-clock columns (what two equal runs share to the digit)."""
     with (run_dir / "metrics.csv").open() as f:
         return [{k: v for k, v in row.items() if k not in ("wall_s", "frames_per_s")} for row in csv.DictReader(f)]
+
+
+def assert_reordered(a: dict, b: dict, lr: float) -> None:
+    """Two runs' weights equal up to float reordering: nearly every element to 1e-6 and none apart by more than an
+    Adam step (`lr`). A ReLU whose pre-activation sits at ~0 can open on one sample under one summation order and
+    stay shut under another; that moves its unit's weights by up to about a step (seen: one unit of a tiny MAPPO
+    actor, 13 of ~1,700 elements, 3e-5 apart). Another seed's weights differ in every element."""
+    assert a.keys() == b.keys()
+    diffs = torch.cat([(a[k] - b[k]).abs().flatten() for k in b])
+    assert diffs.max() <= lr, f"{diffs.max():.2e} apart: more than an Adam step ({lr})"
+    assert (diffs > 1e-6).float().mean() <= 0.05, f"{int((diffs > 1e-6).sum())} of {diffs.numel()} elements apart"

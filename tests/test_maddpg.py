@@ -3,6 +3,7 @@
 import pytest
 import torch
 
+from lf_torchrl.agents import models
 from lf_torchrl.agents.maddpg import MADDPGLoss, clip_grad_norm_per_agent
 from lf_torchrl.agents.models import Actors, AgentEnsemble, Critics, JointLayout, Policy, act
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
@@ -137,6 +138,24 @@ def test_ensemble_matches_separate_linear_layers() -> None:
     for a in range(3):
         h = torch.relu(x[a] @ net.weights[0][a] + net.biases[0][a])
         assert torch.allclose(net(x)[a], h @ net.weights[1][a] + net.biases[1][a], atol=1e-6)
+
+
+@pytest.mark.parametrize("out", [1, 7, 16, 20])
+def test_a_narrow_output_layer_runs_padded_with_the_plain_layers_values_and_gradients(out: int) -> None:
+    torch.manual_seed(0)
+    x, w, b = (
+        torch.randn(4, 50, 64),
+        torch.randn(4, 64, out, requires_grad=True),
+        torch.randn(4, 1, out, requires_grad=True),
+    )
+    y = models.narrow_output(x, w, b) if out < models.NARROW else torch.baddbmm(b, x, w)
+    plain = torch.baddbmm(b, x, w)
+    assert y.shape == plain.shape == (4, 50, out)
+    torch.testing.assert_close(y, plain, rtol=1e-5, atol=1e-5)
+    dy = torch.randn_like(y)
+    got, want = torch.autograd.grad(y, (w, b), dy), torch.autograd.grad(plain, (w, b), dy)
+    for g, h in zip(got, want, strict=True):
+        torch.testing.assert_close(g, h, rtol=1e-5, atol=1e-4)
 
 
 def test_shared_follower_params_are_one_network() -> None:

@@ -1,5 +1,6 @@
 """MADDPG's round (issue 25) against the round it replaced (tests/reference_round.py) on fixed batches: the same
-losses and gradients, and the same weights after updates, so it keeps MADDPG's numerics (1)."""
+losses and gradients, and the same weights after updates, up to float reordering (numerics 2: the output layers
+run padded to 16 columns, `models.narrow_output`)."""
 
 import pytest
 import reference_round
@@ -8,10 +9,10 @@ import torch
 from lf_torchrl.learner import build
 from runs import tiny_cfg
 
-# On a 2-core AVX-512 Xeon both rounds make the same bits, fp32 and bf16, every case below, after five
-# updates too (tests/test_footing.py holds the training's digits). The tolerances admit only what another
-# machine's matmul blocking may reorder: one matmul a seed for the joint observation where the old round
-# made one an agent.
+# Up to numerics 1, on a 2-core AVX-512 Xeon, both rounds made the same bits, fp32 and bf16, every case below,
+# after five updates too. The padded output layers reorder the sums (tests/test_footing.py holds the training's
+# digits); the tolerances admit that and another machine's blocking: losses and gradients to ~1e-5 relative, and
+# the weights after five updates to 1e-4, a hundredth of an Adam step (lr 1e-2; seen: 1.4e-5, IDDPG, AVX2 EPYC).
 CASES = {
     "maddpg": [],
     "iddpg": ["algo=iddpg"],
@@ -58,7 +59,7 @@ def test_updates_equal_the_old_rounds(case: str) -> None:
     got, want = new.loss.state_dict(), old.loss.state_dict()
     for key, value in want.items():
         assert not torch.equal(value, start[key]), key  # every tensor moved (targets included)
-        torch.testing.assert_close(got[key], value, rtol=1e-5, atol=1e-5, msg=key)
+        torch.testing.assert_close(got[key], value, rtol=1e-5, atol=1e-4, msg=key)
 
 
 def test_bf16_losses_and_gradients_equal_the_old_rounds() -> None:

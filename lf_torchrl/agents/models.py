@@ -23,6 +23,7 @@ from torchrl.envs.utils import ExplorationType, exploration_type
 from lf_torchrl.env.leader_follower import N_COMMANDS, LeaderFollowerEnv
 
 FORCE = 2  # the force head: (x, y) before tanh
+NARROW = 16  # output layers narrower than this run padded to it (`narrow_output`)
 
 
 class AgentEnsemble(nn.Module):
@@ -92,10 +93,20 @@ class AgentEnsemble(nn.Module):
         last = len(self.weights) - 1
         for i in range(start, last + 1):
             w, b = self.layer(i, params, per_slot)
+            if i == last and w.shape[-1] < NARROW:
+                return narrow_output(x, w, b)
             x = torch.baddbmm(b, x, w)
             if i < last:
                 x = x.relu_()  # in place: baddbmm's backward does not need its output
         return x
+
+
+def narrow_output(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """x W + b for an output layer narrower than `NARROW` columns, its weights zero-padded to `NARROW` and the
+    output cut back: torch's CPU bmm runs a 7-column (or 1-column) product at a third to a half the speed
+    of a 16-column one, in the forward and in the weights' gradient (`python scripts/narrow_matmul.py`)."""
+    pad = NARROW - w.shape[-1]
+    return torch.baddbmm(F.pad(b, (0, pad)), x, F.pad(w, (0, pad)))[..., :-pad]
 
 
 @dataclass(frozen=True)

@@ -78,6 +78,7 @@ class MADDPG(Algorithm):
     off_policy: ClassVar[bool] = True
     schema: ClassVar[type] = MADDPGConfig
     centralised: ClassVar[bool] = True  # each critic sees every predator's observation and action
+    numerics: ClassVar[int] = 2  # 2: output layers run padded to 16 columns (`models.narrow_output`); IDDPG too
 
     def __init__(self, cfg: DictConfig, env: LeaderFollowerEnv, seeds: list[int]) -> None:
         super().__init__(cfg, env, seeds)

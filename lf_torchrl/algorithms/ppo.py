@@ -91,7 +91,9 @@ class MAPPO(Algorithm):
     off_policy: ClassVar[bool] = False
     centralised: ClassVar[bool] = True
     schema: ClassVar[type] = PPOConfig
-    numerics: ClassVar[int] = 2  # 2: the followers' shared value is evaluated once (it sees the same joint view)
+    # 2: the followers' shared value is evaluated once (it sees the same joint view); 3: output layers run
+    # padded to 16 columns (`models.narrow_output`)
+    numerics: ClassVar[int] = 3
 
     def __init__(self, cfg: DictConfig, env: LeaderFollowerEnv, seeds: list[int]) -> None:
         super().__init__(cfg, env, seeds)
@@ -289,7 +291,7 @@ class IPPO(MAPPO):
 
     name: ClassVar[str] = "ippo"
     centralised: ClassVar[bool] = False
-    numerics: ClassVar[int] = 1  # MAPPO's 2 changed its centralised values only: IPPO's digits did not move
+    numerics: ClassVar[int] = 2  # MAPPO's 2 changed its centralised values only; 2: MAPPO's 3 (padded outputs)
 
 
 def gather(data: TensorDictBase, idx: torch.Tensor) -> TensorDictBase:

@@ -1,0 +1,76 @@
+"""An output layer's matmuls at its own width against padded to `models.NARROW` columns (issue 25), one thread:
+the forward (baddbmm) and the weights' gradient (x^T dy), at MADDPG's and MAPPO's shapes, one seed and ten.
+
+    python scripts/narrow_matmul.py [--threads 1] [--repeats 200]
+
+Prints one JSON line a shape: microseconds a call, plain and padded, and their ratio.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+
+import torch
+import torch.nn.functional as F
+
+from lf_torchrl.agents.models import NARROW
+from lf_torchrl.benchmarks.common import machine
+
+# (what, slots, rows, hidden, out): a seed's 4 actors and 4 critics (MADDPG, batch 1,024), its 4 actors and 2
+# value slots (MAPPO, minibatches of 2,500 frames)
+SHAPES = [
+    ("maddpg actor", 4, 1024, 64, 7),
+    ("maddpg critic", 4, 1024, 64, 1),
+    ("mappo actor", 4, 2500, 64, 9),
+    ("mappo value", 2, 2500, 64, 1),
+]
+
+
+def timed(fn, repeats: int) -> float:
+    """Median over 5 windows of `repeats` calls: microseconds a call."""
+    for _ in range(10):
+        fn()
+    windows = []
+    for _ in range(5):
+        start = time.perf_counter()
+        for _ in range(repeats):
+            fn()
+        windows.append((time.perf_counter() - start) / repeats * 1e6)
+    return statistics.median(windows)
+
+
+def calls(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor, dy: torch.Tensor, pad: int) -> dict:
+    """The four products timed: the forward and the weights' gradient, at the layer's width and padded."""
+    return {
+        "forward": lambda: torch.baddbmm(b, x, w),
+        "forward_padded": lambda: torch.baddbmm(F.pad(b, (0, pad)), x, F.pad(w, (0, pad))),
+        "weight_grad": lambda: torch.bmm(x.transpose(1, 2), dy),
+        "weight_grad_padded": lambda: torch.bmm(x.transpose(1, 2), F.pad(dy, (0, pad))),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--repeats", type=int, default=200)
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    for what, slots, rows, hidden, out in SHAPES:
+        for seeds in (1, 10):
+            B, pad = slots * seeds, NARROW - out
+            x, dy = torch.randn(B, rows, hidden), torch.randn(B, rows, out)
+            w, b = torch.randn(B, hidden, out), torch.randn(B, 1, out)
+            us = {name: timed(fn, args.repeats) for name, fn in calls(x, w, b, dy, pad).items()}
+            line = {"what": what, "seeds": seeds, "shape": [B, rows, hidden, out], "padded_to": NARROW}
+            line |= {k: round(v, 1) for k, v in us.items()}
+            line["forward_speedup"] = round(us["forward"] / us["forward_padded"], 2)
+            line["weight_grad_speedup"] = round(us["weight_grad"] / us["weight_grad_padded"], 2)
+            print(json.dumps(line), flush=True)
+    print(json.dumps({"machine": machine() | {"torch_threads": args.threads}}))
+
+
+if __name__ == "__main__":
+    main()
