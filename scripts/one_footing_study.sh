@@ -4,6 +4,7 @@
 # (development goes on beside it), on a CPU with AMX: every committed study cell was trained on one, and a
 # CPU that emulates bf16 makes other digits, so elsewhere this refuses. Resumable: rerun the same line.
 #   scripts/one_footing_study.sh <commit> [threads]        # threads=1 while tests run on the other core
+# <commit>: one whose MADDPG is at numerics 1 (a85ab84 to 0a2c651 train the same bits); a later one is refused.
 set -euo pipefail
 commit=${1:?usage: scripts/one_footing_study.sh <commit> [threads]}
 threads=${2:-2}
@@ -14,6 +15,12 @@ if ! grep -qw amx_bf16 /proc/cpuinfo; then
 fi
 wt=${STUDY_WORKTREE:-$repo/../study-$commit}
 [ -d "$wt" ] || git -C "$repo" worktree add --detach "$wt" "$commit"
+# The study's cells were trained by MADDPG numerics 1; from 69f5bea (padded output layers) MADDPG is at 2.
+numerics=$(cd "$wt" && python -c "from lf_torchrl.algorithms import ALGORITHMS; print(ALGORITHMS['maddpg'].numerics)")
+if [ "$numerics" != 1 ]; then
+  echo "one_footing_study: $commit trains MADDPG numerics $numerics; the study's cells are numerics 1: pin 0a2c651 or earlier" >&2
+  exit 2
+fi
 out=$repo/outputs/sensitivity
 cells=(  # reading algo reward first-seed seeds
   "paper maddpg case1 0 10" "paper maddpg case2 0 10" "paper maddpg case3 0 10" "paper maddpg noncom 0 10"
