@@ -1,5 +1,7 @@
 """The MADDPG loss's semantics, checked with numbers: who gets which gradient, and from which actions."""
 
+from unittest import mock
+
 import pytest
 import torch
 
@@ -140,22 +142,29 @@ def test_ensemble_matches_separate_linear_layers() -> None:
         assert torch.allclose(net(x)[a], h @ net.weights[1][a] + net.biases[1][a], atol=1e-6)
 
 
-@pytest.mark.parametrize("out", [1, 7, 16, 20])
-def test_a_narrow_output_layer_runs_padded_with_the_plain_layers_values_and_gradients(out: int) -> None:
+@pytest.mark.parametrize("precision", ["fp32", "bf16"])
+@pytest.mark.parametrize("out", [1, 7, 16])
+def test_a_narrow_output_layer_runs_padded_with_the_plain_layers_values_and_gradients(out: int, precision: str) -> None:
+    """An ensemble whose output is narrower than `models.NARROW` runs it padded (`narrow_output`): the values and
+    the weights' gradients of the plain product, here against a hand-written plain forward."""
     torch.manual_seed(0)
-    x, w, b = (
-        torch.randn(4, 50, 64),
-        torch.randn(4, 64, out, requires_grad=True),
-        torch.randn(4, 1, out, requires_grad=True),
-    )
-    y = models.narrow_output(x, w, b) if out < models.NARROW else torch.baddbmm(b, x, w)
-    plain = torch.baddbmm(b, x, w)
+    net = AgentEnsemble([0, 1, 2, 3], 24, out, (64,))
+    x = torch.randn(4, 50, 24)
+    with (
+        torch.autocast("cpu", dtype=torch.bfloat16, enabled=precision == "bf16"),
+        mock.patch.object(models, "narrow_output", wraps=models.narrow_output) as padded,
+    ):
+        y = net(x)
+        h = torch.baddbmm(net.biases[0], x, net.weights[0]).relu()
+        plain = torch.baddbmm(net.biases[1], h, net.weights[1])
+    assert padded.call_count == (out < models.NARROW)
     assert y.shape == plain.shape == (4, 50, out)
-    torch.testing.assert_close(y, plain, rtol=1e-5, atol=1e-5)
+    tol = {"rtol": 1e-5, "atol": 1e-5} if precision == "fp32" else {"rtol": 1e-2, "atol": 1e-2}  # bf16: 8 bits
+    torch.testing.assert_close(y, plain, **tol)
     dy = torch.randn_like(y)
-    got, want = torch.autograd.grad(y, (w, b), dy), torch.autograd.grad(plain, (w, b), dy)
-    for g, h in zip(got, want, strict=True):
-        torch.testing.assert_close(g, h, rtol=1e-5, atol=1e-4)
+    params = (net.weights[1], net.biases[1], net.weights[0])
+    for got, want in zip(torch.autograd.grad(y, params, dy), torch.autograd.grad(plain, params, dy), strict=True):
+        torch.testing.assert_close(got, want, rtol=1e-5 if precision == "fp32" else 1e-2, atol=1e-4)
 
 
 def test_shared_follower_params_are_one_network() -> None:

@@ -93,7 +93,7 @@ class AgentEnsemble(nn.Module):
         last = len(self.weights) - 1
         for i in range(start, last + 1):
             w, b = self.layer(i, params, per_slot)
-            if i == last and w.shape[-1] < NARROW:
+            if i == last and w.shape[-1] < NARROW and x.device.type == "cpu":
                 return narrow_output(x, w, b)
             x = torch.baddbmm(b, x, w)
             if i < last:
@@ -104,9 +104,12 @@ class AgentEnsemble(nn.Module):
 def narrow_output(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     """x W + b for an output layer narrower than `NARROW` columns, its weights zero-padded to `NARROW` and the
     output cut back: torch's CPU bmm runs a 7-column (or 1-column) product at a third to a half the speed
-    of a 16-column one, in the forward and in the weights' gradient (`python scripts/narrow_matmul.py`)."""
-    pad = NARROW - w.shape[-1]
-    return torch.baddbmm(F.pad(b, (0, pad)), x, F.pad(w, (0, pad)))[..., :-pad]
+    of a 16-column one, in the forward and in the weights' gradient (`python scripts/narrow_matmul.py`; on
+    an AVX2 EPYC). The padded columns' gradients are zero and never reach a parameter. CPU only: a GPU's
+    matmuls were not measured narrow."""
+    out = w.shape[-1]
+    pad = NARROW - out
+    return torch.baddbmm(F.pad(b, (0, pad)), x, F.pad(w, (0, pad)))[..., :out]
 
 
 @dataclass(frozen=True)

@@ -149,22 +149,47 @@ def bmm_rate(shapes: list[tuple[int, ...]], dtype: torch.dtype, device: str, rep
 
 def bmm_timer(shapes: list[tuple[int, ...]], dtype: torch.dtype, device: str, reps: int = 20) -> Callable[[], float]:
     """A closure timing plain `torch.bmm` over `shapes` and their backward transposes (median of 5 windows
-    of `reps` passes): GFLOP/s, to be called beside what it is the limit of."""
+    of `reps` passes): GFLOP/s of those products' own FLOPs, to be called beside what it is the limit of.
+    A product narrower than `models.NARROW` columns is timed the faster way, as it is or padded to them (as
+    the networks run their output layers): the limit is what bmm can do, not its slow case."""
     calls = []
     for b, m, k, n in shapes:
         for x, y in (((b, m, k), (b, k, n)), ((b, m, n), (b, n, k)), ((b, k, m), (b, m, n))):  # fwd, dX, dW
-            calls.append((torch.randn(x, device=device, dtype=dtype), torch.randn(y, device=device, dtype=dtype)))
-    flops = sum(2 * x.shape[0] * x.shape[1] * x.shape[2] * y.shape[2] for x, y in calls)
+            calls.append(
+                fastest(torch.randn(x, device=device, dtype=dtype), torch.randn(y, device=device, dtype=dtype))
+            )
+    flops = sum(2 * x.shape[0] * x.shape[1] * x.shape[2] * width for x, y, width in calls)
 
     def run(n: int) -> None:
         for _ in range(n):
-            for x, y in calls:
+            for x, y, _width in calls:
                 torch.bmm(x, y)
         if device.startswith("cuda"):
             torch.cuda.synchronize()
 
     run(3)
     return lambda: flops * rate(run, reps, 5) / 1e9
+
+
+def fastest(x: torch.Tensor, y: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, int]:
+    """(x, y, y's own width): y as it is, or zero-padded to `models.NARROW` columns where that bmm is faster."""
+    from lf_torchrl.agents.models import NARROW
+
+    width = y.shape[2]
+    if width >= NARROW:
+        return x, y, width
+    padded = torch.nn.functional.pad(y, (0, NARROW - width))
+
+    def seconds(z: torch.Tensor) -> float:
+        torch.bmm(x, z)
+        sync(str(x.device))
+        start = time.perf_counter()
+        for _ in range(5):
+            torch.bmm(x, z)
+        sync(str(x.device))
+        return time.perf_counter() - start
+
+    return (x, padded, width) if seconds(padded) < seconds(y) else (x, y, width)
 
 
 def machine() -> dict:
