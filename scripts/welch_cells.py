@@ -17,7 +17,7 @@ from lf_torchrl.results import load_runs, per_setting
 
 
 def cell(sweep: Path, reward: str, algo: str) -> dict:
-    runs = load_runs(sweep, algo)
+    runs = [r for r in load_runs(sweep, None) if r.algo == algo]  # a sweep dir may hold other algorithms' cells
     bad = [f"{r.dir}: {r.problem}" for r in runs if r.reward == reward and r.problem]
     if bad:
         raise SystemExit("welch_cells: " + "; ".join(bad))

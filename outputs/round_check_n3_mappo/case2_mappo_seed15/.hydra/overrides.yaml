@@ -1,0 +1,8 @@
+- reading=paper
+- algo=mappo
+- reward=case2
+- experiment=ppo
+- seed=15
+- experiment.seeds=5
+- threads=1
+- logger=none
