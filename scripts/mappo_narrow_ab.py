@@ -30,12 +30,12 @@ def main() -> None:
     for seeds in args.seeds:
         bench = argparse.Namespace(device="cpu", batches=1, seeds=seeds)
         update = _on_policy_case([f"experiment.seeds={seeds}", *PROTOCOL, *args.overrides], bench)["update"]
-        seconds = {"padded": [], "plain": []}
+        seconds, padded_to = {"padded": [], "plain": []}, models.NARROW
         for _ in range(args.windows):
-            for way, narrow in (("padded", 16), ("plain", 1)):
+            for way, narrow in (("padded", padded_to), ("plain", 1)):
                 models.NARROW = narrow
                 seconds[way].append(update())
-        models.NARROW = 16
+        models.NARROW = padded_to
         med = {k: statistics.median(v) for k, v in seconds.items()}
         line = {"seeds": seeds, "padded_s": round(med["padded"], 3), "plain_s": round(med["plain"], 3)}
         line |= {"speedup": round(med["plain"] / med["padded"], 3), "windows_s": seconds}

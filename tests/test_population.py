@@ -48,7 +48,7 @@ def test_seeds_trained_together_equal_seeds_trained_alone(tmp_path: Path) -> Non
             assert torch.allclose(a["loss"][key], b["loss"][key], atol=ATOL), key
         # A seed's buffer holds its own games' transitions and nothing else. The actions' last digits differ,
         # and the game amplifies them: on an AVX2 EPYC one velocity column drifted 1.8e-4 apart over 15 steps
-        # of one game (a 2-core Xeon with AVX-512 stayed under 1e-4); another seed's games differ by ~0.1-1.
+        # of one game (a 2-core Xeon with AVX-512 stayed under 1e-4); another seed's rows differ by ~8 (median row max).
         n = b["buffer"]["_storage"]["_len"]  # rows written (the storage is allocated whole, uninitialised)
         assert a["buffer"]["_storage"]["_len"] == n == 800
         rows_a, rows_b = (x["buffer"]["_storage"]["_storage"][:n] for x in (a, b))  # packed transitions

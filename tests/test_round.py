@@ -10,9 +10,9 @@ from lf_torchrl.learner import build
 from runs import tiny_cfg
 
 # Up to numerics 1, on a 2-core AVX-512 Xeon, both rounds made the same bits, fp32 and bf16, every case below,
-# after five updates too. The padded output layers reorder the sums (tests/test_footing.py holds the training's
-# digits); the tolerances admit that and another machine's blocking: losses and gradients to ~1e-5 relative, and
-# the weights after five updates to 1e-4, a hundredth of an Adam step (lr 1e-2; seen: 1.4e-5, IDDPG, AVX2 EPYC).
+# after five updates too. The padded output layers reorder the sums; the tolerances admit that and another
+# machine's blocking: losses and gradients to ~1e-5 relative, and the weights after five updates to 1e-4, a
+# hundredth of an Adam step (lr 1e-2; seen: 1.4e-5, IDDPG, AVX2 EPYC).
 CASES = {
     "maddpg": [],
     "iddpg": ["algo=iddpg"],

@@ -180,16 +180,16 @@ def fastest(x: torch.Tensor, y: torch.Tensor) -> tuple[torch.Tensor, torch.Tenso
         return x, y, width
     padded = torch.nn.functional.pad(y, (0, NARROW - width))
 
-    def seconds(z: torch.Tensor) -> float:
-        torch.bmm(x, z)
-        sync(str(x.device))
-        start = time.perf_counter()
-        for _ in range(5):
-            torch.bmm(x, z)
-        sync(str(x.device))
-        return time.perf_counter() - start
+    def calls_per_s(z: torch.Tensor) -> float:
+        def run(n: int) -> None:
+            for _ in range(n):
+                torch.bmm(x, z)
+            sync(str(x.device))
 
-    return (x, padded, width) if seconds(padded) < seconds(y) else (x, y, width)
+        run(1)
+        return rate(run, 5, 1)
+
+    return (x, padded, width) if calls_per_s(padded) > calls_per_s(y) else (x, y, width)
 
 
 def machine() -> dict:
