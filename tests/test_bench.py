@@ -50,11 +50,11 @@ def test_lf_bench_env_compares_the_env_with_mpe2(capsys) -> None:
     assert printed["machine"]["torch_threads"] == 1
     assert set(printed["env_steps_per_s"]) == {"1", "4"} and all(v > 0 for v in printed["env_steps_per_s"].values())
     assert printed["mpe2_env_steps_per_s"] > 0
-    assert printed["ratio_vs_mpe2"] == pytest.approx(
-        printed["env_steps_per_s"]["4"] / printed["mpe2_env_steps_per_s"], rel=0.02
+    assert printed["ratio_vs_mpe2"] == pytest.approx(  # printed to 1 decimal: off by up to 0.05 (2.1 for 2.145)
+        printed["env_steps_per_s"]["4"] / printed["mpe2_env_steps_per_s"], rel=0.02, abs=0.051
     )
     busy = printed["beside_busy"]  # the env alone and beside one busy process
     assert set(busy) == {"threads", "1", "4"} and busy["4"]["threads_beside"] == [1]
     assert busy["4"]["beside_over_alone"] == pytest.approx(
-        busy["4"]["env_steps_per_s_alone"] / busy["4"]["env_steps_per_s_beside_busy"], rel=0.02
+        busy["4"]["env_steps_per_s_alone"] / busy["4"]["env_steps_per_s_beside_busy"], rel=0.02, abs=0.0051
     )
