@@ -35,6 +35,32 @@ def _by_hand(r, v, v_next, done, terminated):
     return adv
 
 
+def test_a_packed_minibatch_is_the_tensordicts_own_index() -> None:
+    """`Frames.gather` (one index_select a dtype) gives each seed's chosen frames, as TensorDict indexing does:
+    the same values, shapes, dtypes and strides, from a batch of mixed dtypes and nested keys."""
+    M, frames, g = 3, 50, torch.Generator().manual_seed(0)
+    data = TensorDict(
+        {
+            "leader": {"observation": torch.randn(M, frames, 1, 5, generator=g), "command": torch.randn(M, frames, 7)},
+            "followers": {"action_log_prob": torch.randn(M, frames, 3, generator=g)},
+            "step": torch.randint(100, (M, frames), generator=g),
+            "done": torch.rand(M, frames, 1, generator=g) > 0.5,
+        },
+        [M, frames],
+    )
+    idx = torch.stack([torch.randperm(frames, generator=g)[:17] for _ in range(M)])
+    got = ppo.Frames(data).gather(idx)
+    assert got.batch_size == idx.shape
+    assert set(got.keys(True, True)) == set(data.keys(True, True))
+    for m in range(M):
+        for key, value in data.items(True, True):
+            want = value[m, idx[m]]
+            assert torch.equal(got.get(key)[m], want), key
+    reference = data.reshape(-1)[(idx + frames * torch.arange(M).unsqueeze(1)).flatten()].reshape(idx.shape)
+    for key, value in reference.items(True, True):
+        assert got.get(key).dtype == value.dtype and got.get(key).stride() == value.stride(), key
+
+
 @pytest.mark.parametrize("end", ["truncated", "terminated"])
 def test_gae_with_the_done_handling_matches_a_hand_computation(end: str) -> None:
     """One game, 3 steps; the episode ends after step 2 (a time limit: bootstrap from V of the last observation;

@@ -161,6 +161,8 @@ def clip_grad_norm_per_agent(params, max_norm: float, per_tensor: bool = False) 
     clips each of its tensors on its own, as openai/maddpg's per-variable `clip_by_norm` does.
     """
     grads = [p.grad for p in params if p.grad is not None]
+    if not grads:
+        return torch.zeros(0)
     sq = torch.stack([g.pow(2).flatten(1).sum(1) for g in grads])  # [tensors, slots]
     norms = sq.sqrt() if per_tensor else sq.sum(0, keepdim=True).sqrt().expand_as(sq)
     scale = (max_norm / (norms + 1e-6)).clamp_(max=1.0)

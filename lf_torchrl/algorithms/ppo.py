@@ -28,7 +28,8 @@ from torchrl.envs.transforms import DoneTransform
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
-from lf_torchrl.agents.models import AgentEnsemble, JointLayout
+from lf_torchrl.agents.maddpg import clip_grad_norm_per_agent
+from lf_torchrl.agents.models import JointLayout
 from lf_torchrl.agents.ppo import GROUPS, Params, PPOPolicy, Values, action_keys, heads, log_prob_key, log_probs
 from lf_torchrl.algorithms.base import Algorithm, LearningError, Team, register
 from lf_torchrl.algorithms.stacking import seed_optimizer, seed_slice, stack_optimizers, stack_seeds
@@ -147,7 +148,7 @@ class MAPPO(Algorithm):
     def update(self, batch: TensorDictBase) -> TensorDictBase:
         """`algo.epochs` passes over the batch just collected ([S * games, steps]); the last minibatch's losses."""
         cfg = self.cfg
-        data = self.advantages(batch)  # [M, frames]
+        data = Frames(self.advantages(batch))  # [M, frames]
         frames = data.shape[1]
         if cfg.minibatches > frames:
             raise ValueError(
@@ -159,7 +160,7 @@ class MAPPO(Algorithm):
         for _ in range(cfg.epochs):
             order = torch.stack([torch.randperm(frames, generator=g, device=data.device) for g in self.generators])
             for i in range(cfg.minibatches):
-                losses = self.step(gather(data, order[:, i * size : (i + 1) * size]))
+                losses = self.step(data.gather(order[:, i * size : (i + 1) * size]))
         return losses
 
     @torch.no_grad()
@@ -196,8 +197,8 @@ class MAPPO(Algorithm):
         self.actor_opt.zero_grad(set_to_none=True)
         self.critic_opt.zero_grad(set_to_none=True)
         total.sum().backward()  # seeds' losses are separate terms of separate weights: each gets its own gradient
-        for net in (self.params.net, self.values.net):
-            clip_per_agent(net, self.cfg.max_grad_norm)
+        for net in (self.params.net, self.values.net):  # one norm per agent (per ensemble slot)
+            clip_grad_norm_per_agent(net.parameters(), self.cfg.max_grad_norm)
         self.actor_opt.step()
         self.critic_opt.step()
         self.gradient_steps += 1
@@ -294,19 +295,29 @@ class IPPO(MAPPO):
     numerics: ClassVar[int] = 2  # MAPPO's 2 changed its centralised values only; 2: MAPPO's 3 (padded outputs)
 
 
-def gather(data: TensorDictBase, idx: torch.Tensor) -> TensorDictBase:
-    """Frames `idx[m]` of seed m's row: [M, frames] -> [M, b]."""
-    M, frames = data.shape
-    rows = idx + frames * torch.arange(M, device=idx.device).unsqueeze(1)
-    return data.reshape(-1)[rows.flatten()].reshape(idx.shape)
+class Frames:
+    """A batch's frames [M, frames] packed row by row into one [M * frames, F] tensor a dtype, so that a minibatch is
+    one `index_select` (a TensorDict's index reads each of its dozen leaves on its own: 0.14 against 0.9 ms a
+    minibatch of one seed, scratch timing on an AVX2 EPYC). The minibatch's leaves are the same numbers as the
+    TensorDict's own indexing gives, contiguous as those are."""
 
+    def __init__(self, data: TensorDictBase) -> None:
+        self.shape, self.device = data.shape, data.device
+        rows = data.shape.numel()
+        self.packs: list[tuple[list, list[torch.Size], torch.Tensor]] = []  # (keys, trailing shapes, [rows, F])
+        for dtype in dict.fromkeys(v.dtype for v in data.values(True, True)):
+            keys = [k for k, v in data.items(True, True) if v.dtype == dtype]
+            leaves = [data.get(k) for k in keys]
+            packed = torch.cat([x.reshape(rows, -1) for x in leaves], -1)
+            self.packs.append((keys, [x.shape[data.batch_dims :] for x in leaves], packed))
 
-def clip_per_agent(net: AgentEnsemble, max_norm: float) -> None:
-    """Clip each agent's (each ensemble slot's) gradient to `max_norm`, as `clip_grad_norm_` would alone."""
-    grads = [p.grad for p in net.parameters() if p.grad is not None]
-    if not grads:
-        return
-    norms = torch.stack([g.flatten(1).pow(2).sum(1) for g in grads]).sum(0).sqrt()  # [slots]
-    scale = (max_norm / (norms + 1e-6)).clamp(max=1.0)
-    for g in grads:
-        g.mul_(scale.view(-1, *([1] * (g.dim() - 1))))
+    def gather(self, idx: torch.Tensor) -> TensorDictBase:
+        """Frames `idx[m]` of seed m's row: [M, b]."""
+        M, frames = self.shape
+        rows = (idx + frames * torch.arange(M, device=idx.device).unsqueeze(1)).flatten()
+        out = TensorDict(batch_size=idx.shape, device=self.device)
+        for keys, shapes, packed in self.packs:
+            parts = packed.index_select(0, rows).split([s.numel() for s in shapes], -1)
+            for key, shape, part in zip(keys, shapes, parts, strict=True):
+                out.set(key, part.reshape(*idx.shape, *shape).contiguous())
+        return out
