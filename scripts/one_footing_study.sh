@@ -14,14 +14,15 @@ if ! grep -qw amx_bf16 /proc/cpuinfo; then
   exit 2
 fi
 wt=${STUDY_WORKTREE:-$repo/../study-$commit}
-[ -d "$wt" ] || git -C "$repo" worktree add --detach "$wt" "$commit"
-# The study's cells were trained by MADDPG numerics 1; from 69f5bea (padded output layers) MADDPG is at 2.
-numerics=$(cd "$wt" && python -c "from lf_torchrl.algorithms import ALGORITHMS; print(ALGORITHMS['maddpg'].numerics)")
-if [ "$numerics" != 1 ]; then
-  echo "one_footing_study: $commit trains MADDPG numerics $numerics; the study's cells are numerics 1: pin 0a2c651 or earlier" >&2
+made=
+[ -d "$wt" ] || { git -C "$repo" worktree add --detach "$wt" "$commit"; made=1; }
+out=$repo/outputs/sensitivity
+# The commit must train the study's runs' footing (from 69f5bea MADDPG is at numerics 2; the cells are at 1).
+if ! (cd "$wt" && PYTHONPATH="$wt" python "$repo/scripts/footing_guard.py" "$out" bf16 maddpg iddpg); then
+  [ -z "$made" ] || git -C "$repo" worktree remove --force "$wt"  # a refused commit leaves no worktree behind
+  echo "one_footing_study: $commit trains another footing than the study's cells: pin 0a2c651 or earlier" >&2
   exit 2
 fi
-out=$repo/outputs/sensitivity
 cells=(  # reading algo reward first-seed seeds
   "paper maddpg case1 0 10" "paper maddpg case2 0 10" "paper maddpg case3 0 10" "paper maddpg noncom 0 10"
   "narrow_view maddpg case2 5 5" "narrow_view maddpg noncom 5 5" "prose_case3 maddpg case3 5 5"
@@ -30,13 +31,13 @@ cells=(  # reading algo reward first-seed seeds
 for cell in "${cells[@]}"; do
   read -r reading algo reward first n <<<"$cell"
   # python -m in the worktree: its code and its conf/ train, not the checkout's
-  (cd "$wt" && python -m lf_torchrl.train reading="$reading" algo="$algo" reward="$reward" seed="$first" \
+  (cd "$wt" && PYTHONPATH="$wt" python -m lf_torchrl.train reading="$reading" algo="$algo" reward="$reward" seed="$first" \
     experiment.seeds="$n" algo.precision=bf16 threads="$threads" resume=auto \
     hydra.run.dir="$out/$reading/${reward}_${algo}_seed$first")
   for s in $(seq "$first" $((first + n - 1))); do
     d=$out/$reading/${reward}_${algo}_seed$s
-    [ -f "$d/eval.json" ] || (cd "$wt" && python -m lf_torchrl.evaluate run="$d")
-    [ -f "$d/analysis.json" ] || (cd "$wt" && python -m lf_torchrl.analyze run="$d")
+    [ -f "$d/eval.json" ] || (cd "$wt" && PYTHONPATH="$wt" python -m lf_torchrl.evaluate run="$d")
+    [ -f "$d/analysis.json" ] || (cd "$wt" && PYTHONPATH="$wt" python -m lf_torchrl.analyze run="$d")
   done
   echo "one_footing_study: $reading x $reward ($algo) seeds $first-$((first + n - 1)) done: commit its files (no weights)"
 done

@@ -1,5 +1,6 @@
 """Provenance: what trained a run, written into its summary.json, read back by the report, kept across resumes."""
 
+import importlib.util
 import json
 import subprocess
 from pathlib import Path
@@ -73,3 +74,25 @@ def test_bf16_on_a_cpu_that_emulates_it_is_said_in_one_line(tmp_path: Path, monk
         lines = [ln for ln in capsys.readouterr().err.splitlines() if "bf16 is emulated here" in ln]
         assert len(lines) == (1 if said else 0)
         assert not said or lines[0].startswith("[lf-train] algo.precision=bf16 on a CPU without native bf16")
+
+
+def test_the_study_scripts_guard_refuses_a_commit_of_another_footing(tmp_path: Path) -> None:
+    """scripts/footing_guard.py (run by the study scripts from the training worktree): passes an algorithm with no
+    runs in the sweep or runs of this checkout's footing, refuses one whose runs were trained on another."""
+    here = footing(ALGORITHMS["mappo"].numerics, "fp32")
+
+    def cell(name: str, algo: str, footing_: str, precision: str = "fp32") -> None:
+        (tmp_path / name).mkdir()
+        summary = {"algo": algo, "precision": precision, "provenance": {"footing": footing_}}
+        (tmp_path / name / "summary.json").write_text(json.dumps(summary))
+
+    spec = importlib.util.spec_from_file_location("footing_guard", REPO / "scripts" / "footing_guard.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    cell("case2_mappo_seed0", "mappo", here)
+    cell("case2_ippo_seed0", "ippo", "n0 fp32 another CPU")
+    cell("case2_maddpg_seed0", "maddpg", "n0 bf16 another CPU", precision="bf16")  # another precision: not held
+    assert module.refusal(tmp_path, "fp32", ["mappo"]) is None
+    assert module.refusal(tmp_path, "fp32", ["maddpg"]) is None  # no fp32 runs of it
+    why = module.refusal(tmp_path, "fp32", ["mappo", "ippo"])
+    assert why is not None and "ippo" in why and "n0 fp32 another CPU (1 runs)" in why

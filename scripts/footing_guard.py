@@ -1,0 +1,55 @@
+"""Refuse to train more runs into a study on another footing than the runs it holds (issue 22: one study, one
+footing). The study scripts run it from the worktree that will train, so it reads that commit's numerics.
+
+    python scripts/footing_guard.py <sweep dir> <precision> <algo> [<algo> ...]
+
+For each algorithm: the footing this checkout trains here (`provenance.footing`: numerics, precision, matmul
+kind) against the footings of the sweep's runs of that algorithm and precision (summary.json -> provenance).
+Exits 2 with one line naming both when they differ, or when the sweep's runs already disagree; an algorithm
+with no runs there yet passes.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from lf_torchrl.algorithms import ALGORITHMS
+from lf_torchrl.provenance import footing
+
+
+def held(sweep: Path, algo: str, precision: str) -> dict[str, int]:
+    """Footing -> how many of the sweep's runs of `algo` in `precision` it trained."""
+    out: dict[str, int] = {}
+    for path in sorted(sweep.rglob("summary.json")):
+        summary = json.loads(path.read_text())
+        if summary.get("algo") == algo and summary.get("precision") == precision:
+            key = (summary.get("provenance") or {}).get("footing", "unrecorded")
+            out[key] = out.get(key, 0) + 1
+    return out
+
+
+def refusal(sweep: Path, precision: str, algos: list[str]) -> str | None:
+    """Why this checkout must not train `algos` into `sweep` (one line), or None."""
+    for algo in algos:
+        here = footing(ALGORITHMS[algo].numerics, precision)
+        there = held(sweep, algo, precision)
+        if there and set(there) != {here}:
+            runs = ", ".join(f"{k} ({n} runs)" for k, n in there.items())
+            return f"footing_guard: {algo} here trains '{here}'; {sweep}'s {algo} runs: {runs}"
+    return None
+
+
+def main() -> int:
+    if len(sys.argv) < 4:
+        print(__doc__.split("\n\n")[1], file=sys.stderr)
+        return 2
+    why = refusal(Path(sys.argv[1]), sys.argv[2], sys.argv[3:])
+    if why:
+        print(why, file=sys.stderr)
+    return 2 if why else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
