@@ -6,8 +6,8 @@ import pytest
 import torch
 
 from lf_torchrl.agents import models
-from lf_torchrl.agents.maddpg import MADDPGLoss, clip_grad_norm_per_agent
-from lf_torchrl.agents.models import Actors, AgentEnsemble, Critics, JointLayout, Policy, act
+from lf_torchrl.agents.maddpg import MADDPGLoss
+from lf_torchrl.agents.models import Actors, AgentEnsemble, Critics, JointLayout, Policy, act, clip_grad_norm_per_agent
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 
 B = 32

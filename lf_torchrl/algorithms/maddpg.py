@@ -17,8 +17,8 @@ from omegaconf import DictConfig
 from tensordict import TensorDictBase
 from torchrl.objectives import SoftUpdate
 
-from lf_torchrl.agents.maddpg import MADDPGLoss, clip_grad_norm_per_agent
-from lf_torchrl.agents.models import Actors, Critics, JointLayout, Policy
+from lf_torchrl.agents.maddpg import MADDPGLoss
+from lf_torchrl.agents.models import Actors, Critics, JointLayout, Policy, clip_grad_norm_per_agent
 from lf_torchrl.algorithms.base import Algorithm, Team, register
 from lf_torchrl.algorithms.stacking import seed_optimizer, seed_slice, stack_optimizers, stack_seeds
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv

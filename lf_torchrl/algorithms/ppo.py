@@ -28,8 +28,7 @@ from torchrl.envs.transforms import DoneTransform
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
-from lf_torchrl.agents.maddpg import clip_grad_norm_per_agent
-from lf_torchrl.agents.models import JointLayout
+from lf_torchrl.agents.models import JointLayout, clip_grad_norm_per_agent
 from lf_torchrl.agents.ppo import GROUPS, Params, PPOPolicy, Values, action_keys, heads, log_prob_key, log_probs
 from lf_torchrl.algorithms.base import Algorithm, LearningError, Team, register
 from lf_torchrl.algorithms.stacking import seed_optimizer, seed_slice, stack_optimizers, stack_seeds
@@ -304,12 +303,13 @@ class Frames:
     def __init__(self, data: TensorDictBase) -> None:
         self.shape, self.device = data.shape, data.device
         rows = data.shape.numel()
-        self.packs: list[tuple[list, list[torch.Size], torch.Tensor]] = []  # (keys, trailing shapes, [rows, F])
-        for dtype in dict.fromkeys(v.dtype for v in data.values(True, True)):
-            keys = [k for k, v in data.items(True, True) if v.dtype == dtype]
-            leaves = [data.get(k) for k in keys]
-            packed = torch.cat([x.reshape(rows, -1) for x in leaves], -1)
-            self.packs.append((keys, [x.shape[data.batch_dims :] for x in leaves], packed))
+        groups: dict[torch.dtype, dict] = {}  # leaves by dtype, in the batch's key order
+        for key, leaf in data.items(True, True):
+            groups.setdefault(leaf.dtype, {})[key] = leaf
+        self.packs = []  # (keys, trailing shapes, [rows, F]) a dtype
+        for leaves in groups.values():
+            packed = torch.cat([x.reshape(rows, -1) for x in leaves.values()], -1)
+            self.packs.append((list(leaves), [x.shape[data.batch_dims :] for x in leaves.values()], packed))
 
     def gather(self, idx: torch.Tensor) -> TensorDictBase:
         """Frames `idx[m]` of seed m's row: [M, b]."""
