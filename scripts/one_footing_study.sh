@@ -3,11 +3,14 @@
 # five 5-seed top-ups to ten seeds a cell fixed in advance. Trained by one commit, from a git worktree of it
 # (development goes on beside it), on a CPU with AMX: every committed study cell was trained on one, and a
 # CPU that emulates bf16 makes other digits, so elsewhere this refuses. Resumable: rerun the same line.
-#   scripts/one_footing_study.sh <commit> [threads]        # threads=1 while tests run on the other core
+#   scripts/one_footing_study.sh <commit> [threads] [cell ...]  # threads=1 while tests run on the other core
+# cell: <reading>/<reward>_<algo> (paper/case1_maddpg, ...) to run only those, e.g. two one-thread processes
+# on disjoint cells; by default all nine, in order.
 # <commit>: one whose MADDPG is at numerics 1 (a85ab84 to 0a2c651 train the same bits); a later one is refused.
 set -euo pipefail
-commit=${1:?usage: scripts/one_footing_study.sh <commit> [threads]}
+commit=${1:?usage: scripts/one_footing_study.sh <commit> [threads] [cell ...]}
 threads=${2:-2}
+only=("${@:3}")
 repo=$(git rev-parse --show-toplevel)
 if ! grep -qw amx_bf16 /proc/cpuinfo; then
   echo "one_footing_study: this CPU has no AMX (lscpu | grep amx_bf16): the study's bf16 footing is AMX's" >&2
@@ -28,8 +31,13 @@ cells=(  # reading algo reward first-seed seeds
   "narrow_view maddpg case2 5 5" "narrow_view maddpg noncom 5 5" "prose_case3 maddpg case3 5 5"
   "paper iddpg case2 5 5" "paper iddpg case3 5 5"
 )
+names=$(for c in "${cells[@]}"; do read -r r a w _ <<<"$c"; printf ' %s' "$r/${w}_$a"; done)
+for want in "${only[@]}"; do  # an unknown cell is refused before anything trains
+  [[ "$names " == *" $want "* ]] || { echo "one_footing_study: no cell '$want'; cells:$names" >&2; exit 2; }
+done
 for cell in "${cells[@]}"; do
   read -r reading algo reward first n <<<"$cell"
+  if [ ${#only[@]} -gt 0 ] && [[ ! " ${only[*]} " == *" $reading/${reward}_$algo "* ]]; then continue; fi
   # python -m in the worktree: its code and its conf/ train, not the checkout's
   (cd "$wt" && PYTHONPATH="$wt" python -m lf_torchrl.train reading="$reading" algo="$algo" reward="$reward" seed="$first" \
     experiment.seeds="$n" algo.precision=bf16 threads="$threads" resume=auto \
