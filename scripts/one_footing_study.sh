@@ -4,8 +4,8 @@
 # (development goes on beside it), on a CPU with AMX: every committed study cell was trained on one, and a
 # CPU that emulates bf16 makes other digits, so elsewhere this refuses. Resumable: rerun the same line.
 #   scripts/one_footing_study.sh <commit> [threads] [cell ...]  # threads=1 while tests run on the other core
-# cell: <reading>/<reward>_<algo> (paper/case1_maddpg, ...) to run only those, e.g. two one-thread processes
-# on disjoint cells; by default all nine, in order.
+# cell: <reading>/<reward>_<algo> (paper/case1_maddpg, ...) to run only those, in that order, e.g. two
+# one-thread processes on disjoint cells; by default all nine.
 # <commit>: one whose MADDPG is at numerics 1 (a85ab84 to 0a2c651 train the same bits); a later one is refused.
 set -euo pipefail
 commit=${1:?usage: scripts/one_footing_study.sh <commit> [threads] [cell ...]}
@@ -31,13 +31,15 @@ cells=(  # reading algo reward first-seed seeds
   "narrow_view maddpg case2 5 5" "narrow_view maddpg noncom 5 5" "prose_case3 maddpg case3 5 5"
   "paper iddpg case2 5 5" "paper iddpg case3 5 5"
 )
-names=$(for c in "${cells[@]}"; do read -r r a w _ <<<"$c"; printf ' %s' "$r/${w}_$a"; done)
+declare -A line  # cell name -> its row
+names=()
+for c in "${cells[@]}"; do read -r r a w _ <<<"$c"; line["$r/${w}_$a"]=$c; names+=("$r/${w}_$a"); done
 for want in "${only[@]}"; do  # an unknown cell is refused before anything trains
-  [[ "$names " == *" $want "* ]] || { echo "one_footing_study: no cell '$want'; cells:$names" >&2; exit 2; }
+  [ -n "${line[$want]:-}" ] || { echo "one_footing_study: no cell '$want'; cells: ${names[*]}" >&2; exit 2; }
 done
-for cell in "${cells[@]}"; do
-  read -r reading algo reward first n <<<"$cell"
-  if [ ${#only[@]} -gt 0 ] && [[ ! " ${only[*]} " == *" $reading/${reward}_$algo "* ]]; then continue; fi
+[ ${#only[@]} -gt 0 ] || only=("${names[@]}")
+for name in "${only[@]}"; do  # in the order given
+  read -r reading algo reward first n <<<"${line[$name]}"
   # python -m in the worktree: its code and its conf/ train, not the checkout's
   (cd "$wt" && PYTHONPATH="$wt" python -m lf_torchrl.train reading="$reading" algo="$algo" reward="$reward" seed="$first" \
     experiment.seeds="$n" algo.precision=bf16 threads="$threads" resume=auto \
