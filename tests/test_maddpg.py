@@ -167,6 +167,49 @@ def test_a_narrow_output_layer_runs_padded_with_the_plain_layers_values_and_grad
         torch.testing.assert_close(got, want, rtol=1e-5 if precision == "fp32" else 1e-2, atol=1e-4)
 
 
+@pytest.mark.parametrize("precision", ["fp32", "bf16"])
+def test_the_shared_input_layer_makes_the_plain_sums_values_and_gradients_bit_for_bit(precision: str) -> None:
+    """`shared_input_layer` adds each network's bias while it lays the product out per network, in the product's
+    dtype (`_PerNetworkBias`): under bf16 autocast that is bf16, where `h + b` would give fp32. The values (as the
+    next matmul reads them) and the gradients of w and b equal the plain expression's, bit for bit."""
+    torch.manual_seed(0)
+    M, K, B, J, H = 3, 4, 50, 30, 16
+    x, a, wa = torch.randn(M, B, J), torch.randn(M * K, B, 5), torch.randn(M * K, 5, H)
+
+    def plain(x, w, b):
+        h = torch.bmm(x, w.unflatten(0, (M, K)).transpose(1, 2).reshape(M, J, K * H))
+        return h.unflatten(-1, (K, H)).transpose(1, 2).reshape(M * K, -1, H) + b
+
+    results = []
+    for layer in (plain, models.shared_input_layer):
+        w = torch.randn(M * K, J, H, generator=torch.Generator().manual_seed(1)).requires_grad_()
+        b = torch.randn(M * K, 1, H, generator=torch.Generator().manual_seed(2)).requires_grad_()
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=precision == "bf16"):
+            observed = layer(x, w, b)
+            y = models.relu_(torch.baddbmm(observed, a, wa))  # as the critics read it
+        (y.float() ** 2).sum().backward()
+        results.append((observed.to(y.dtype), y, w.grad, b.grad))
+    assert results[1][0].dtype == (torch.bfloat16 if precision == "bf16" else torch.float32)
+    for got, want in zip(results[1], results[0], strict=True):
+        assert torch.equal(got, want)
+
+
+def test_the_bf16_relu_is_torchs_in_values_and_gradient() -> None:
+    """`models.relu_` on a bf16 tensor runs on its bits as int16 (`_Bf16ReLU`): the values, the in-place write and
+    the gradient of torch's ReLU, on normal numbers, zeros of both signs, infinities and subnormals."""
+    special = torch.tensor([0.0, -0.0, float("inf"), float("-inf"), 1e-40, -1e-40, 3.0, -3.0])
+    x = torch.cat([special, torch.randn(1000)]).bfloat16()
+    ours, theirs = x.clone().requires_grad_(), x.clone().requires_grad_()
+    a, b = ours * 1, theirs * 1  # non-leaf, as the ensembles' pre-activations are
+    out = models.relu_(a)
+    assert out is a and out.dtype == torch.bfloat16
+    assert torch.equal(out, torch.relu(b)) and not (out.view(torch.int16) < 0).any()  # no -0.0 left either
+    g = torch.randn(x.shape).bfloat16()
+    out.backward(g)
+    b.relu_().backward(g)
+    assert torch.equal(ours.grad, theirs.grad)
+
+
 def test_shared_follower_params_are_one_network() -> None:
     _, _, loss, td = _setup(share=True)
     assert loss.actor_parameters()[0].shape[0] == 2  # leader, followers

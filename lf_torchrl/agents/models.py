@@ -89,7 +89,7 @@ class AgentEnsemble(nn.Module):
         is overwritten). `per_slot`: x is one input per parameter slot, [M * slots, B, .] (agents that share a
         network and see the same input need it once). `params`: run with these weights (see `layer`)."""
         if start:
-            x = x.relu_()  # in place: the pre-activation is the caller's fresh sum, needed by no backward
+            x = relu_(x)  # in place: the pre-activation is the caller's fresh sum, needed by no backward
         last = len(self.weights) - 1
         for i in range(start, last + 1):
             w, b = self.layer(i, params, per_slot)
@@ -97,8 +97,35 @@ class AgentEnsemble(nn.Module):
                 return narrow_output(x, w, b)
             x = torch.baddbmm(b, x, w)
             if i < last:
-                x = x.relu_()  # in place: baddbmm's backward does not need its output
+                x = relu_(x)  # in place: baddbmm's backward does not need its output
         return x
+
+
+def relu_(x: torch.Tensor) -> torch.Tensor:
+    """`x.relu_()`; a bf16 x on the CPU as integers (`_Bf16ReLU`), where torch's bf16 ReLU is 3-4x slower."""
+    if x.dtype == torch.bfloat16 and x.device.type == "cpu":
+        return _Bf16ReLU.apply(x)
+    return x.relu_()
+
+
+class _Bf16ReLU(torch.autograd.Function):
+    """ReLU in place on a bf16 tensor's bits: a bf16 number's sign is its top bit, so read as int16 the negative
+    numbers are exactly the negative integers, and clamping those at 0 writes +0.0. torch's CPU ReLU and its
+    backward convert every bf16 element to fp32 and back: at the round's [40, 1024, 64] 0.83 and 0.85 ms
+    against 0.22 and 0.63 ms as int16 (scratch timing, AMX Xeon). The same values and gradients, but for a
+    NaN whose sign bit is set, which becomes 0 (a NaN of the matmul before reaches the loss by other units)."""
+
+    @staticmethod
+    def forward(ctx, x: torch.Tensor) -> torch.Tensor:
+        x.view(torch.int16).clamp_min_(0)
+        ctx.mark_dirty(x)
+        ctx.save_for_backward(x)
+        return x
+
+    @staticmethod
+    def backward(ctx, g: torch.Tensor) -> torch.Tensor:
+        (out,) = ctx.saved_tensors
+        return torch.ops.aten.threshold_backward(g.view(torch.int16), out.view(torch.int16), 0).view(torch.bfloat16)
 
 
 def narrow_output(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
@@ -261,7 +288,29 @@ def shared_input_layer(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> tor
     M, (J, H) = x.shape[0], w.shape[1:]
     K = w.shape[0] // M
     h = torch.bmm(x, w.unflatten(0, (M, K)).transpose(1, 2).reshape(M, J, K * H))  # [M, B, K * H]
-    return h.unflatten(-1, (K, H)).transpose(1, 2).reshape(M * K, -1, H) + b
+    return _PerNetworkBias.apply(h, b, M, K)
+
+
+class _PerNetworkBias(torch.autograd.Function):
+    """h [M, B, K * H] -> h's K blocks per network plus their bias, [M * K, B, H], in one pass, stored in h's
+    dtype: under bf16 autocast that is bf16, the value the next matmul would cast an fp32 sum to (`h + b`
+    would promote to fp32, and every reader would cast it back). The same numbers as
+    `h.unflatten(-1, (K, H)).transpose(1, 2).reshape(M * K, -1, H) + b`, and the same gradients, bit for bit."""
+
+    @staticmethod
+    def forward(ctx, h: torch.Tensor, b: torch.Tensor, M: int, K: int) -> torch.Tensor:
+        B, H = h.shape[1], b.shape[-1]
+        out = h.new_empty(M * K, B, H)
+        torch.add(h.view(M, B, K, H).transpose(1, 2), b.view(M, K, 1, H), out=out.view(M, K, B, H))  # fp32 sum
+        ctx.shape = (M, K, B, H)
+        return out
+
+    @staticmethod
+    def backward(ctx, g: torch.Tensor):
+        M, K, B, H = ctx.shape
+        grad_h = g.view(M, K, B, H).transpose(1, 2).reshape(M, B, K * H) if ctx.needs_input_grad[0] else None
+        grad_b = g.float().sum(1, keepdim=True) if ctx.needs_input_grad[1] else None  # as `h + b` sums it
+        return grad_h, grad_b, None, None
 
 
 def padded_obs(td: TensorDictBase, layout: JointLayout, n_seeds: int = 1) -> torch.Tensor:
