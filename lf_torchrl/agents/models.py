@@ -308,7 +308,7 @@ class _PerNetworkBias(torch.autograd.Function):
     @staticmethod
     def backward(ctx, g: torch.Tensor):
         M, K, B, H = ctx.shape
-        grad_h = g.view(M, K, B, H).transpose(1, 2).reshape(M, B, K * H) if ctx.needs_input_grad[0] else None
+        grad_h = g.reshape(M, K, B, H).transpose(1, 2).reshape(M, B, K * H) if ctx.needs_input_grad[0] else None
         grad_b = g.float().sum(1, keepdim=True) if ctx.needs_input_grad[1] else None  # as `h + b` sums it
         return grad_h, grad_b, None, None
 
