@@ -11,6 +11,18 @@ set -euo pipefail
 commit=${1:?usage: scripts/one_footing_study.sh <commit> [threads] [cell ...]}
 threads=${2:-2}
 only=("${@:3}")
+cells=(  # reading algo reward first-seed seeds
+  "paper maddpg case1 0 10" "paper maddpg case2 0 10" "paper maddpg case3 0 10" "paper maddpg noncom 0 10"
+  "narrow_view maddpg case2 5 5" "narrow_view maddpg noncom 5 5" "prose_case3 maddpg case3 5 5"
+  "paper iddpg case2 5 5" "paper iddpg case3 5 5"
+)
+declare -A line  # cell name -> its row
+names=()
+for c in "${cells[@]}"; do read -r r a w _ <<<"$c"; line["$r/${w}_$a"]=$c; names+=("$r/${w}_$a"); done
+for want in "${only[@]}"; do  # an unknown cell is refused before anything trains
+  [ -n "${line[$want]:-}" ] || { echo "one_footing_study: no cell '$want'; cells: ${names[*]}" >&2; exit 2; }
+done
+[ ${#only[@]} -gt 0 ] || only=("${names[@]}")
 repo=$(git rev-parse --show-toplevel)
 if ! grep -qw amx_bf16 /proc/cpuinfo; then
   echo "one_footing_study: this CPU has no AMX (lscpu | grep amx_bf16): the study's bf16 footing is AMX's" >&2
@@ -26,18 +38,6 @@ if ! (cd "$wt" && PYTHONPATH="$wt" python "$repo/scripts/footing_guard.py" "$out
   echo "one_footing_study: $commit trains another footing than the study's cells: pin 0a2c651 or earlier" >&2
   exit 2
 fi
-cells=(  # reading algo reward first-seed seeds
-  "paper maddpg case1 0 10" "paper maddpg case2 0 10" "paper maddpg case3 0 10" "paper maddpg noncom 0 10"
-  "narrow_view maddpg case2 5 5" "narrow_view maddpg noncom 5 5" "prose_case3 maddpg case3 5 5"
-  "paper iddpg case2 5 5" "paper iddpg case3 5 5"
-)
-declare -A line  # cell name -> its row
-names=()
-for c in "${cells[@]}"; do read -r r a w _ <<<"$c"; line["$r/${w}_$a"]=$c; names+=("$r/${w}_$a"); done
-for want in "${only[@]}"; do  # an unknown cell is refused before anything trains
-  [ -n "${line[$want]:-}" ] || { echo "one_footing_study: no cell '$want'; cells: ${names[*]}" >&2; exit 2; }
-done
-[ ${#only[@]} -gt 0 ] || only=("${names[@]}")
 for name in "${only[@]}"; do  # in the order given
   read -r reading algo reward first n <<<"${line[$name]}"
   # python -m in the worktree: its code and its conf/ train, not the checkout's

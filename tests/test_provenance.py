@@ -96,3 +96,19 @@ def test_the_study_scripts_guard_refuses_a_commit_of_another_footing(tmp_path: P
     assert module.refusal(tmp_path, "fp32", ["maddpg"]) is None  # no fp32 runs of it
     why = module.refusal(tmp_path, "fp32", ["mappo", "ippo"])
     assert why is not None and "ippo" in why and "n0 fp32 another CPU (1 runs)" in why
+
+
+def test_the_one_footing_study_refuses_an_unknown_cell_before_anything_runs(tmp_path: Path) -> None:
+    """scripts/one_footing_study.sh takes the cells to run; a name that is no cell is refused in one line naming
+    it and the cells there are, before the CPU check, a worktree or a training (none is made here)."""
+    wt = tmp_path / "wt"
+    done = subprocess.run(
+        ["bash", str(REPO / "scripts" / "one_footing_study.sh"), "HEAD", "1", "paper/case1_maddpg", "paper/case9_x"],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        env={"PATH": "/usr/bin:/bin", "STUDY_WORKTREE": str(wt)},
+    )
+    assert done.returncode == 2
+    assert "no cell 'paper/case9_x'" in done.stderr and "paper/case1_maddpg paper/case2_maddpg" in done.stderr
+    assert not wt.exists()
