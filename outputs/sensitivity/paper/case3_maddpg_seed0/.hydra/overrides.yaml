@@ -1,0 +1,8 @@
+- reading=paper
+- algo=maddpg
+- reward=case3
+- seed=0
+- experiment.seeds=10
+- algo.precision=bf16
+- threads=1
+- resume=auto
