@@ -1,0 +1,8 @@
+- reading=narrow_view
+- algo=maddpg
+- reward=noncom
+- seed=5
+- experiment.seeds=5
+- algo.precision=bf16
+- threads=1
+- resume=auto
