@@ -238,6 +238,21 @@ def test_td_target_uses_the_target_critics() -> None:
     assert (loss(td)["critic_loss_per_agent"].detach() - base).abs().min() > 0
 
 
+def test_padded_observations_are_each_agents_own_then_zeros() -> None:
+    """`padded_obs` writes into uninitialised memory: each agent's row is its observation, then exact zeros to the
+    widest, whatever the memory held before (here: NaN, freed just before, so that malloc hands it back)."""
+    _, layout, _, td = _setup()
+    rows = (B, layout.n_agents, layout.max_obs)
+    for _ in range(3):
+        del_me = torch.full(rows, float("nan"))
+        del del_me
+        obs = models.padded_obs(td, layout)  # [A, B, max_obs]
+        leader, followers = td["leader", "observation"][:, 0], td["followers", "observation"]
+        assert torch.equal(obs[0, :, : leader.shape[-1]], leader)
+        assert torch.equal(obs[1:].transpose(0, 1), followers)
+        assert (obs[0, :, leader.shape[-1] :] == 0).all() and not obs.isnan().any()
+
+
 def test_actor_regulariser_by_hand() -> None:
     _, layout, loss, td = _setup(reward="noncom")  # no Gumbel draw: the actor loss is deterministic
     with_reg = loss(td)["actor_loss_per_agent"].detach()

@@ -292,18 +292,24 @@ def shared_input_layer(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> tor
 
 
 class _PerNetworkBias(torch.autograd.Function):
-    """h [M, B, K * H] -> h's K blocks per network plus their bias, [M * K, B, H], in one pass, stored in h's
-    dtype: under bf16 autocast that is bf16, the value the next matmul would cast an fp32 sum to (`h + b`
-    would promote to fp32, and every reader would cast it back). The same numbers as
+    """h [M, B, K * H] -> h's K blocks per network plus their bias, [M * K, B, H], stored in h's dtype: under bf16
+    autocast that is bf16, the value the next matmul would cast an fp32 sum to (`h + b` would promote to fp32,
+    and every reader would cast it back). The same numbers as
     `h.unflatten(-1, (K, H)).transpose(1, 2).reshape(M * K, -1, H) + b`, and the same gradients, bit for bit."""
 
     @staticmethod
     def forward(ctx, h: torch.Tensor, b: torch.Tensor, M: int, K: int) -> torch.Tensor:
         B, H = h.shape[1], b.shape[-1]
-        out = h.new_empty(M * K, B, H)
-        torch.add(h.view(M, B, K, H).transpose(1, 2), b.view(M, K, 1, H), out=out.view(M, K, B, H))  # fp32 sum
         ctx.shape = (M, K, B, H)
-        return out
+        blocks = h.view(M, B, K, H).transpose(1, 2)
+        if h.dtype == b.dtype:  # one pass
+            out = h.new_empty(M * K, B, H)
+            torch.add(blocks, b.view(M, K, 1, H), out=out.view(M, K, B, H))
+            return out
+        # bf16 h: upcast while laid out, sum in place, round back. In one pass (a strided bf16 tensor plus an fp32
+        # one into bf16) torch converts one element at a time: 3.0 against 1.7 ms at ten seeds (scratch, AMX Xeon).
+        total = blocks.to(b.dtype, memory_format=torch.contiguous_format).add_(b.view(M, K, 1, H))
+        return total.view(M * K, B, H).to(h.dtype)
 
     @staticmethod
     def backward(ctx, g: torch.Tensor):
@@ -323,10 +329,12 @@ def padded_obs(td: TensorDictBase, layout: JointLayout, n_seeds: int = 1) -> tor
     if leader.dim() == 3:  # [M * B, .., D]
         leader, followers = (x.reshape(n_seeds, -1, *x.shape[1:]) for x in (leader, followers))
     M, B = leader.shape[:2]
-    # written once into place (a pad, a concatenation and a transpose would copy it three times)
-    obs = leader.new_zeros(M, layout.n_agents, B, layout.max_obs)
-    obs[:, :1, :, : leader.shape[-1]] = leader.transpose(1, 2)
-    obs[:, 1:, :, : followers.shape[-1]] = followers.transpose(1, 2)
+    # written once into place (a pad, a concatenation and a transpose would copy it three times), zeros only
+    # where an agent's observation is narrower than the widest
+    obs = leader.new_empty(M, layout.n_agents, B, layout.max_obs)
+    for rows, part in ((obs[:, :1], leader), (obs[:, 1:], followers)):
+        rows[..., : part.shape[-1]] = part.transpose(1, 2)
+        rows[..., part.shape[-1] :] = 0.0
     return obs.flatten(0, 1)
 
 
