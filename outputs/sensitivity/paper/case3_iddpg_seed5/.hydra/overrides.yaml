@@ -1,0 +1,8 @@
+- reading=paper
+- algo=iddpg
+- reward=case3
+- seed=5
+- experiment.seeds=5
+- algo.precision=bf16
+- threads=1
+- resume=auto
