@@ -332,9 +332,11 @@ def padded_obs(td: TensorDictBase, layout: JointLayout, n_seeds: int = 1) -> tor
     # written once into place (a pad, a concatenation and a transpose would copy it three times), zeros only
     # where an agent's observation is narrower than the widest
     obs = leader.new_empty(M, layout.n_agents, B, layout.max_obs)
-    for rows, part in ((obs[:, :1], leader), (obs[:, 1:], followers)):
-        rows[..., : part.shape[-1]] = part.transpose(1, 2)
-        rows[..., part.shape[-1] :] = 0.0
+    lead, follow = leader.shape[-1], followers.shape[-1]
+    obs[:, :1, :, :lead] = leader.transpose(1, 2)
+    obs[:, :1, :, lead:] = 0.0
+    obs[:, 1:, :, :follow] = followers.transpose(1, 2)
+    obs[:, 1:, :, follow:] = 0.0
     return obs.flatten(0, 1)
 
 
