@@ -304,7 +304,10 @@ class _PerNetworkBias(torch.autograd.Function):
         blocks = h.view(M, B, K, H).transpose(1, 2)
         if h.dtype == b.dtype:  # one pass
             out = h.new_empty(M * K, B, H)
-            torch.add(blocks, b.view(M, K, 1, H), out=out.view(M, K, B, H))
+            if torch.compiler.is_compiling():  # torch 2.13 traces the `out=` view below wrongly for M > 1
+                out.view(M, K, B, H).copy_(blocks + b.view(M, K, 1, H))
+            else:
+                torch.add(blocks, b.view(M, K, 1, H), out=out.view(M, K, B, H))
             return out
         # bf16 h: upcast while laid out, sum in place, round back. In one pass (a strided bf16 tensor plus an fp32
         # one into bf16) torch converts one element at a time: 3.0 against 1.7 ms at ten seeds (scratch, AMX Xeon).
