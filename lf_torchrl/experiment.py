@@ -92,7 +92,8 @@ class Experiment:
         self.max_steps = parts.env.cfg.max_steps
         # Each stretch of training (a process, until a stop) records what trained it; a resumed run keeps all.
         numerics = parts.algorithm.numerics
-        here = {**provenance(numerics, cfg.algo.precision, seeds, cfg.device), "from_episode": self.episodes}
+        prov = provenance(numerics, cfg.algo.precision, seeds, cfg.device, parts.algorithm.compiled)
+        here = {**prov, "from_episode": self.episodes}
         self.stretches = [*earlier_stretches(resume_from), here]
         exp = cfg.experiment
         total_frames = exp.episodes * self.max_steps

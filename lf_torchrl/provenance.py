@@ -58,10 +58,10 @@ def matmul_kind(device: str = "cpu") -> str:
     return f"{isa}+{bf16}" if bf16 else f"{isa} (bf16 emulated)"
 
 
-def footing(numerics: int, precision: str, device: str = "cpu") -> str:
-    """The footing of a run trained here: its algorithm's numerics version, precision, matmul kind
-    (`n1 bf16 AVX512+AMX`)."""
-    return f"n{numerics} {precision} {matmul_kind(device)}"
+def footing(numerics: int, precision: str, device: str = "cpu", compiled: bool = False) -> str:
+    """The footing of a run trained here: its algorithm's numerics version, precision (with `compiled` where its
+    loss ran through torch.compile), matmul kind (`n1 bf16 AVX512+AMX`, `n3 fp32 compiled AVX512+AMX`)."""
+    return f"n{numerics} {precision}{' compiled' if compiled else ''} {matmul_kind(device)}"
 
 
 def git_state(root: Path | None = None) -> tuple[str | None, bool | None]:
@@ -80,16 +80,17 @@ def git_state(root: Path | None = None) -> tuple[str | None, bool | None]:
     return commit, bool(status.strip())
 
 
-def provenance(numerics: int, precision: str, seeds: list[int], device: str = "cpu") -> dict:
+def provenance(numerics: int, precision: str, seeds: list[int], device: str = "cpu", compiled: bool = False) -> dict:
     """The provenance block of a run's summary.json, recorded when it is trained."""
     import tensordict
     import torchrl
 
     commit, dirty = git_state()
     return {
-        "footing": footing(numerics, precision, device),
+        "footing": footing(numerics, precision, device, compiled),
         "numerics": numerics,
         "precision": precision,
+        "compiled": compiled,
         "seeds_trained_together": list(seeds),
         "commit": commit,
         "dirty": dirty,

@@ -256,6 +256,29 @@ def test_bad_algo_values_are_refused_naming_the_key(tmp_path: Path, override: st
         run(tiny_cfg("algo=mappo", override), tmp_path / "run")
 
 
+def test_a_compiled_loss_trains_as_eager_up_to_reordering_on_its_own_footing(tmp_path: Path) -> None:
+    """`algo.compile=true` runs `objective` through torch.compile: the same training up to float reordering (the
+    weights after every update of the tiny run), recorded as its own footing; eager's footing does not change."""
+    eager = run(tiny_cfg("algo=mappo"), tmp_path / "eager")
+    compiled = run(tiny_cfg("algo=mappo", "algo.compile=true"), tmp_path / "compiled")
+    assert eager["provenance"]["compiled"] is False and " compiled " not in eager["provenance"]["footing"]
+    assert compiled["provenance"]["compiled"] is True
+    assert compiled["provenance"]["footing"].startswith(f"n{ppo.MAPPO.numerics} fp32 compiled ")
+    rows_e, rows_c = metric_rows(tmp_path / "eager"), metric_rows(tmp_path / "compiled")
+    assert len(rows_e) == len(rows_c) > 0
+    for re_, rc in zip(rows_e, rows_c, strict=True):
+        assert float(rc["loss_critic"]) == pytest.approx(float(re_["loss_critic"]), rel=1e-4, abs=1e-5)
+    a, b = (checkpoint.load(tmp_path / d / "checkpoint.pt")["actor"] for d in ("compiled", "eager"))
+    assert_reordered(a, b, lr=3e-4)
+
+
+def test_compile_without_a_cpp_compiler_is_refused_naming_the_key(tmp_path: Path, monkeypatch) -> None:
+    monkeypatch.setattr(ppo, "cpp_compiler", lambda: None)
+    with pytest.raises(ValueError, match=r"algo.compile=true needs a C\+\+ compiler"):
+        run(tiny_cfg("algo=mappo", "algo.compile=true"), tmp_path / "run")
+    assert not (tmp_path / "run" / "checkpoint.pt").exists()
+
+
 def test_a_non_finite_loss_stops_the_run_after_a_checkpoint(tmp_path: Path, monkeypatch) -> None:
     real = ppo.Values.forward
     calls = {"n": 0}

@@ -69,6 +69,7 @@ class Algorithm(ABC):
     # The version of this algorithm's training numerics, part of a run's footing: bumped exactly when a change
     # moves its training's digits (tests/test_footing.py holds them), so runs before and after are told apart.
     numerics: ClassVar[int] = 1
+    compiled: bool = False  # the loss runs through torch.compile: other digits than eager, so part of the footing
 
     def __init__(self, cfg: DictConfig, env: LeaderFollowerEnv, seeds: list[int]) -> None:
         self.cfg, self.seeds = cfg, seeds

@@ -17,6 +17,8 @@ log-probs, modes and the loss are TorchRL's.
 from __future__ import annotations
 
 import math
+import os
+import shutil
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -60,6 +62,10 @@ class PPOConfig:
     # to every predator), and Adam moves a weight by about `lr` a step, so unscaled targets are learnt slowly.
     value_scale: float = 10.0
     precision: str = "fp32"  # fp32 | bf16: bf16 autocast of the update's matmuls; weights, Adam, losses fp32
+    # torch.compile the loss (`objective`, its backward with it): on a 2-core AMX Xeon in fp32 1.36x at one seed and
+    # 1.20x at ten after 20-28 s of compiling, but 0.6-0.7x in bf16 (README). Other digits than eager (its own
+    # footing); on a CPU it needs a C++ compiler.
+    compile: bool = False
 
 
 def check(cfg: DictConfig) -> None:
@@ -81,6 +87,12 @@ def check(cfg: DictConfig) -> None:
             raise ValueError(f"algo.{key}={cfg[key]!r} is not allowed (algo={cfg.name})")
     if cfg.precision not in PRECISIONS:
         raise ValueError(f"algo.precision={cfg.precision!r} is not allowed: one of {PRECISIONS}")
+
+
+def cpp_compiler() -> str | None:
+    """The C++ compiler torch.compile's CPU backend would call ($CXX, then c++, g++, clang++), or None."""
+    names = [os.environ.get("CXX", ""), "c++", "g++", "clang++"]
+    return next((path for name in names if name and (path := shutil.which(name))), None)
 
 
 @register
@@ -141,6 +153,11 @@ class MAPPO(Algorithm):
         # The constants `objective` reads, as plain numbers (an OmegaConf lookup would break a compiled graph).
         self.value_scale, self.entropy_coef = float(cfg.value_scale), float(cfg.entropy_coef)
         self.bf16 = cfg.precision == "bf16"
+        if cfg.compile:
+            if env.device.type == "cpu" and cpp_compiler() is None:
+                raise ValueError("algo.compile=true needs a C++ compiler on a CPU (none of $CXX, c++, g++, clang++)")
+            self.objective = torch.compile(self.objective)  # compiled at the first gradient step
+            self.compiled = True
 
     # ------------------------------------------------------------------ the update
 
