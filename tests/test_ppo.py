@@ -256,6 +256,7 @@ def test_bad_algo_values_are_refused_naming_the_key(tmp_path: Path, override: st
         run(tiny_cfg("algo=mappo", override), tmp_path / "run")
 
 
+@pytest.mark.skipif(ppo.cpp_compiler() is None, reason="torch.compile on a CPU needs a C++ compiler (the next test)")
 def test_a_compiled_loss_trains_as_eager_up_to_reordering_on_its_own_footing(tmp_path: Path) -> None:
     """`algo.compile=true` runs `objective` through torch.compile: the same training up to float reordering (the
     weights after every update of the tiny run), recorded as its own footing; eager's footing does not change."""
