@@ -1,0 +1,9 @@
+- reading=paper
+- algo=mappo
+- reward=case2
+- experiment=ppo
+- seed=10
+- experiment.seeds=2
+- algo.compile=true
+- threads=1
+- logger=none

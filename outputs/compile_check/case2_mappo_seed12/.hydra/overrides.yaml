@@ -1,0 +1,8 @@
+- reading=paper
+- algo=mappo
+- reward=case2
+- experiment=ppo
+- seed=12
+- algo.compile=true
+- threads=1
+- logger=none
