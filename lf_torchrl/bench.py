@@ -22,6 +22,7 @@ from lf_torchrl.benchmarks.env import env_benchmark
 from lf_torchrl.benchmarks.off_policy import train_benchmark
 from lf_torchrl.benchmarks.on_policy import on_policy_benchmark
 from lf_torchrl.cli import user_errors
+from lf_torchrl.provenance import git_state
 
 
 def logs_to_stderr() -> None:
@@ -83,6 +84,8 @@ def main(argv: list[str] | None = None) -> None:
         result = on_policy_benchmark(args)
     else:
         result = train_benchmark(args)
+    commit, dirty = git_state()
+    result["code"] = {"commit": commit, "dirty": dirty, "overrides": list(getattr(args, "overrides", []))}
     result["machine"] = machine()
     text = json.dumps(result, indent=2)
     print(text)

@@ -33,6 +33,7 @@ def test_lf_bench_train_times_the_off_policy_round_and_prints_json_alone(tmp_pat
         }
         assert all(v >= 0 for v in case["breakdown_s_per_paper_run"].values())
     assert printed["machine"]["torch_threads"] == 1 and "matmul" in printed["machine"]
+    assert printed["code"]["overrides"] == overrides and "commit" in printed["code"]  # what was timed
     busy = printed["beside_busy"]  # each round alone and beside one busy process, two windows each
     assert busy["threads"] == 1 and set(busy) == {"threads", *printed["cases"]}
     for name in printed["cases"]:
