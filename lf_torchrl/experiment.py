@@ -67,6 +67,11 @@ class Experiment:
         resolve_defaults(cfg)
         if cfg.algo.precision not in PRECISIONS:
             raise ValueError(f"algo.precision={cfg.algo.precision!r} is not allowed: one of {PRECISIONS}")
+        if cfg.algo.get("compile", False) and torch.device(cfg.device).type == "cpu" and cfg.threads != 1:
+            raise ValueError(  # two runs of one config at threads=2 differed from the first update (tiny MAPPO)
+                f"algo.compile=true needs threads=1 on a CPU (threads={cfg.threads}): the compiled loss's kernels sum "
+                "in an order that depends on the threads, so the run would not repeat its digits or resume bit for bit"
+            )
         self.cfg, self.run_dirs, self.seeds, M = cfg, run_dirs, seeds, len(seeds)
         pop_cfg = cfg.copy()
         pop_cfg.experiment.seeds = M

@@ -257,11 +257,14 @@ def test_bad_algo_values_are_refused_naming_the_key(tmp_path: Path, override: st
 
 
 @pytest.mark.skipif(ppo.cpp_compiler() is None, reason="torch.compile on a CPU needs a C++ compiler (the next test)")
-def test_a_compiled_loss_trains_as_eager_up_to_reordering_on_its_own_footing(tmp_path: Path) -> None:
+def test_a_compiled_loss_trains_as_eager_up_to_reordering_on_its_own_footing_and_resumes_bit_for_bit(
+    tmp_path: Path,
+) -> None:
     """`algo.compile=true` runs `objective` through torch.compile: the same training up to float reordering (the
-    weights after every update of the tiny run), recorded as its own footing; eager's footing does not change."""
-    eager = run(tiny_cfg("algo=mappo"), tmp_path / "eager")
-    compiled = run(tiny_cfg("algo=mappo", "algo.compile=true"), tmp_path / "compiled")
+    weights after every update of the tiny run), recorded as its own footing (eager's does not change), and a
+    stopped compiled run resumes to the straight one's numbers, bit for bit."""
+    eager = run(tiny_cfg("algo=mappo", "threads=1"), tmp_path / "eager")
+    compiled = run(tiny_cfg("algo=mappo", "algo.compile=true", "threads=1"), tmp_path / "compiled")
     assert eager["provenance"]["compiled"] is False and " compiled " not in eager["provenance"]["footing"]
     assert compiled["provenance"]["compiled"] is True
     assert compiled["provenance"]["footing"].startswith(f"n{ppo.MAPPO.numerics} fp32 compiled ")
@@ -271,13 +274,28 @@ def test_a_compiled_loss_trains_as_eager_up_to_reordering_on_its_own_footing(tmp
         assert float(rc["loss_critic"]) == pytest.approx(float(re_["loss_critic"]), rel=1e-4, abs=1e-5)
     a, b = (checkpoint.load(tmp_path / d / "checkpoint.pt")["actor"] for d in ("compiled", "eager"))
     assert_reordered(a, b, lr=3e-4)
+    stop = ("algo=mappo", "algo.compile=true", "threads=1", "experiment.stop_after_batches=3")
+    assert run(tiny_cfg(*stop), tmp_path / "stopped") is None
+    resumed = run(tiny_cfg("algo=mappo", "algo.compile=true", "threads=1", "resume=auto"), tmp_path / "stopped")
+    assert resumed["final_eval"] == compiled["final_eval"]
+    assert metric_rows(tmp_path / "stopped") == rows_c
+    c, s = (checkpoint.load(tmp_path / d / "checkpoint.pt") for d in ("compiled", "stopped"))
+    for part in ("actor", "values"):
+        for key in c[part]:
+            assert s[part][key].equal(c[part][key]), (part, key)
 
 
-def test_compile_without_a_cpp_compiler_is_refused_naming_the_key(tmp_path: Path, monkeypatch) -> None:
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [("threads=1", r"algo.compile=true needs a C\+\+ compiler"), ("threads=0", r"algo.compile=true needs threads=1")],
+)
+def test_compile_without_a_cpp_compiler_or_at_more_threads_is_refused(
+    tmp_path: Path, monkeypatch, override: str, message: str
+) -> None:
     monkeypatch.setattr(ppo, "cpp_compiler", lambda: None)
-    with pytest.raises(ValueError, match=r"algo.compile=true needs a C\+\+ compiler"):
-        run(tiny_cfg("algo=mappo", "algo.compile=true"), tmp_path / "run")
-    assert not (tmp_path / "run" / "checkpoint.pt").exists()
+    with pytest.raises(ValueError, match=message):
+        run(tiny_cfg("algo=mappo", "algo.compile=true", override), tmp_path / "run")
+    assert not (tmp_path / "run" / "checkpoint.pt").exists()  # refused before any training
 
 
 def test_a_non_finite_loss_stops_the_run_after_a_checkpoint(tmp_path: Path, monkeypatch) -> None:

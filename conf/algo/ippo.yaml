@@ -17,4 +17,4 @@ entropy_coef: 0.01
 max_grad_norm: 0.5
 value_scale: 10.0  # values learnt in units of 10 reward units (returns run to tens)
 precision: fp32  # fp32 | bf16
-compile: false  # torch.compile the loss: faster in fp32 on a CPU (needs a C++ compiler), slower in bf16; other digits
+compile: false  # torch.compile the loss: faster in fp32 on a CPU (needs a C++ compiler, threads=1), slower in bf16
