@@ -228,16 +228,21 @@ def test_non_com_trains_a_leader_with_no_command_and_a_population_equals_its_see
     assert greedy["episodes"] == 8 and 0 <= greedy["leader_share"] <= 1  # its greedy team plays and is scored
 
 
-def test_resume_is_bit_identical(tmp_path: Path) -> None:
-    straight = run(tiny_cfg("algo=mappo"), tmp_path / "straight")
-    assert run(tiny_cfg("algo=mappo", "experiment.stop_after_batches=3"), tmp_path / "stopped") is None
-    resumed = run(tiny_cfg("algo=mappo", "resume=auto"), tmp_path / "stopped")
-    assert resumed["final_eval"] == straight["final_eval"]
-    assert metric_rows(tmp_path / "stopped") == metric_rows(tmp_path / "straight")
-    a, b = (checkpoint.load(tmp_path / d / "checkpoint.pt") for d in ("stopped", "straight"))
+def _stops_and_resumes_to(straight: Path, summary: dict, *overrides: str) -> None:
+    """A run of `overrides` stopped after 3 batches and resumed ends as `straight` did, bit for bit: its final
+    evaluation (`summary`'s), every metrics row and every weight."""
+    stopped = straight.parent / "stopped"
+    assert run(tiny_cfg(*overrides, "experiment.stop_after_batches=3"), stopped) is None
+    assert run(tiny_cfg(*overrides, "resume=auto"), stopped)["final_eval"] == summary["final_eval"]
+    assert metric_rows(stopped) == metric_rows(straight)
+    a, b = (checkpoint.load(d / "checkpoint.pt") for d in (stopped, straight))
     for part in ("actor", "values"):
         for key in a[part]:
             assert a[part][key].equal(b[part][key]), (part, key)
+
+
+def test_resume_is_bit_identical(tmp_path: Path) -> None:
+    _stops_and_resumes_to(tmp_path / "straight", run(tiny_cfg("algo=mappo"), tmp_path / "straight"), "algo=mappo")
 
 
 @pytest.mark.parametrize(
@@ -274,15 +279,7 @@ def test_a_compiled_loss_trains_as_eager_up_to_reordering_on_its_own_footing_and
         assert float(rc["loss_critic"]) == pytest.approx(float(re_["loss_critic"]), rel=1e-4, abs=1e-5)
     a, b = (checkpoint.load(tmp_path / d / "checkpoint.pt")["actor"] for d in ("compiled", "eager"))
     assert_reordered(a, b, lr=3e-4)
-    stop = ("algo=mappo", "algo.compile=true", "threads=1", "experiment.stop_after_batches=3")
-    assert run(tiny_cfg(*stop), tmp_path / "stopped") is None
-    resumed = run(tiny_cfg("algo=mappo", "algo.compile=true", "threads=1", "resume=auto"), tmp_path / "stopped")
-    assert resumed["final_eval"] == compiled["final_eval"]
-    assert metric_rows(tmp_path / "stopped") == rows_c
-    c, s = (checkpoint.load(tmp_path / d / "checkpoint.pt") for d in ("compiled", "stopped"))
-    for part in ("actor", "values"):
-        for key in c[part]:
-            assert s[part][key].equal(c[part][key]), (part, key)
+    _stops_and_resumes_to(tmp_path / "compiled", compiled, "algo=mappo", "algo.compile=true", "threads=1")
 
 
 @pytest.mark.parametrize(
