@@ -68,10 +68,15 @@ class Experiment:
         if cfg.algo.precision not in PRECISIONS:
             raise ValueError(f"algo.precision={cfg.algo.precision!r} is not allowed: one of {PRECISIONS}")
         if cfg.algo.get("compile", False) and torch.device(cfg.device).type == "cpu" and cfg.threads != 1:
-            raise ValueError(  # two runs of one config at threads=2 differed from the first update (tiny MAPPO)
-                f"algo.compile=true needs threads=1 on a CPU (threads={cfg.threads}): the compiled loss's kernels sum "
-                "in an order that depends on the threads, so the run would not repeat its digits or resume bit for bit"
-            )
+            # Two runs of one config at threads=2 differed from the first update (tiny MAPPO): inductor's CPU sums
+            # depend on the threads. threads=0 (the default: follow the free cores) becomes 1; another count is refused.
+            if cfg.threads != 0:
+                raise ValueError(
+                    f"algo.compile=true needs threads=1 on a CPU (threads={cfg.threads}): the compiled loss sums in an "
+                    "order that depends on the threads, so the run would not repeat its digits or resume bit for bit"
+                )
+            cfg.threads = 1
+            print("[lf-train] algo.compile=true: threads=1 (a compiled run repeats its digits at one)", file=sys.stderr)
         self.cfg, self.run_dirs, self.seeds, M = cfg, run_dirs, seeds, len(seeds)
         pop_cfg = cfg.copy()
         pop_cfg.experiment.seeds = M

@@ -269,7 +269,8 @@ def test_a_compiled_loss_trains_as_eager_up_to_reordering_on_its_own_footing_and
     weights after every update of the tiny run), recorded as its own footing (eager's does not change), and a
     stopped compiled run resumes to the straight one's numbers, bit for bit."""
     eager = run(tiny_cfg("algo=mappo", "threads=1"), tmp_path / "eager")
-    compiled = run(tiny_cfg("algo=mappo", "algo.compile=true", "threads=1"), tmp_path / "compiled")
+    compiled = run(tiny_cfg("algo=mappo", "algo.compile=true", "threads=0"), tmp_path / "compiled")  # runs at 1
+    assert "threads: 1\n" in (tmp_path / "compiled" / "config.yaml").read_text()
     assert eager["provenance"]["compiled"] is False and " compiled " not in eager["provenance"]["footing"]
     assert compiled["provenance"]["compiled"] is True
     assert compiled["provenance"]["footing"].startswith(f"n{ppo.MAPPO.numerics} fp32 compiled ")
@@ -284,7 +285,7 @@ def test_a_compiled_loss_trains_as_eager_up_to_reordering_on_its_own_footing_and
 
 @pytest.mark.parametrize(
     ("override", "message"),
-    [("threads=1", r"algo.compile=true needs a C\+\+ compiler"), ("threads=0", r"algo.compile=true needs threads=1")],
+    [("threads=1", r"algo.compile=true needs a C\+\+ compiler"), ("threads=2", r"algo.compile=true needs threads=1")],
 )
 def test_compile_without_a_cpp_compiler_or_at_more_threads_is_refused(
     tmp_path: Path, monkeypatch, override: str, message: str
