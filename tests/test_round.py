@@ -1,6 +1,7 @@
 """MADDPG's round (issue 25) against the round it replaced (tests/reference_round.py) on fixed batches: the same
 losses and gradients, and the same weights after updates, up to float reordering (numerics 2: the output layers
-run padded to 16 columns, `models.narrow_output`)."""
+run padded to 16 columns, `models.narrow_output`; numerics 3: the critics' one column a dot product in fp32,
+`models.dot_output`)."""
 
 import pytest
 import reference_round
@@ -10,9 +11,12 @@ from lf_torchrl.learner import build
 from runs import tiny_cfg
 
 # Up to numerics 1, on a 2-core AVX-512 Xeon, both rounds made the same bits, fp32 and bf16, every case below,
-# after five updates too. The padded output layers reorder the sums; the tolerances admit that and another
-# machine's blocking: losses and gradients to ~1e-5 relative, and the weights after five updates to 1e-4, a
-# hundredth of an Adam step (lr 1e-2; seen: 1.4e-5, IDDPG, AVX2 EPYC).
+# after five updates too. The padded output layers (numerics 2) and the critics' dot product (numerics 3) reorder
+# the sums; the tolerances admit that and another machine's blocking: losses and gradients to ~1e-5 relative. After
+# five updates each tensor's weights agree to 1e-2 of how far they moved, not element by element: Adam's first
+# steps are lr * g / (|g| + 1e-8), so a gradient that cancels to ~1e-9 takes a step its rounding decides (seen,
+# numerics 3, shared followers, AVX2 EPYC: -2.24e-9 against -1.99e-9 in a critic's first layer, its grads otherwise
+# 1e-7 of their scale apart; 1.6e-3 of the movement after five updates, the other cases ~1e-6).
 CASES = {
     "maddpg": [],
     "iddpg": ["algo=iddpg"],
@@ -58,8 +62,9 @@ def test_updates_equal_the_old_rounds(case: str) -> None:
         reference_round.update(old, batch)
     got, want = new.loss.state_dict(), old.loss.state_dict()
     for key, value in want.items():
-        assert not torch.equal(value, start[key]), key  # every tensor moved (targets included)
-        torch.testing.assert_close(got[key], value, rtol=1e-5, atol=1e-4, msg=key)
+        moved = (value - start[key]).norm()
+        assert moved > 0, key  # every tensor moved (targets included)
+        assert (got[key] - value).norm() < 1e-2 * moved, key
 
 
 def test_bf16_losses_and_gradients_equal_the_old_rounds() -> None:

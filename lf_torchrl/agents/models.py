@@ -44,10 +44,12 @@ class AgentEnsemble(nn.Module):
         hidden: tuple[int, ...] = (64, 64),
         n_seeds: int = 1,
         generators: list[torch.Generator] | None = None,
+        dot_output: bool = False,
     ) -> None:
         super().__init__()
         n_slots = max(slots) + 1
         self.n_seeds, self.n_slots = n_seeds, n_slots
+        self.dot_output = dot_output and out_dim == 1  # see `forward`
         self.slots = list(slots)  # a plain list: a buffer would land in the loss's (per-seed sliced) state dict
         self.shared = n_slots < len(slots)
         gens = generators if generators is not None else [None] * n_seeds
@@ -87,14 +89,18 @@ class AgentEnsemble(nn.Module):
     ) -> torch.Tensor:
         """Layers from `start` on; with `start=1`, x is the first layer's pre-activation [M * A, B, hidden] (and
         is overwritten). `per_slot`: x is one input per parameter slot, [M * slots, B, .] (agents that share a
-        network and see the same input need it once). `params`: run with these weights (see `layer`)."""
+        network and see the same input need it once). `params`: run with these weights (see `layer`). With
+        `dot_output`, a one-column output layer on the CPU in fp32 is a dot product (`dot_output`)."""
         if start:
             x = relu_(x)  # in place: the pre-activation is the caller's fresh sum, needed by no backward
         last = len(self.weights) - 1
         for i in range(start, last + 1):
             w, b = self.layer(i, params, per_slot)
-            if i == last and w.shape[-1] < NARROW and x.device.type == "cpu":
-                return narrow_output(x, w, b)
+            if i == last and x.device.type == "cpu":
+                if self.dot_output and x.dtype == torch.float32:
+                    return dot_output(x, w, b)
+                if w.shape[-1] < NARROW:
+                    return narrow_output(x, w, b)
             x = torch.baddbmm(b, x, w)
             if i < last:
                 x = relu_(x)  # in place: baddbmm's backward does not need its output
@@ -137,6 +143,15 @@ def narrow_output(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Te
     out = w.shape[-1]
     pad = NARROW - out
     return torch.baddbmm(F.pad(b, (0, pad)), x, F.pad(w, (0, pad)))[..., :out]
+
+
+def dot_output(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """x w + b for a one-column output layer, x [N, B, H] and w [N, H, 1], as a dot product per row: a sixteenth of
+    the padded product's flops (`narrow_output`), and its backward two elementwise passes. MADDPG's critics at ten
+    seeds, fp32, one thread, forward and backward: 10.6 against 16.2 ms (scratch timing); `python
+    scripts/round_ab.py` (against a85ab84's round) 1.10-1.15x before, 1.21-1.23x after, one seed and ten (a 2-core
+    AVX2 EPYC). CPU fp32 only: bf16 (kept padded, its bits unchanged) and a GPU were not measured."""
+    return (x * w.transpose(1, 2)).sum(-1, keepdim=True) + b
 
 
 @torch.no_grad()
@@ -259,7 +274,7 @@ class Critics(nn.Module):
         self.obs_dim = layout.joint_obs if centralised else layout.max_obs
         act_dim = layout.joint_act if centralised else layout.max_act
         slots = agent_slots(layout.n_agents, share_follower_params)
-        self.net = AgentEnsemble(slots, self.obs_dim + act_dim, 1, hidden, n_seeds, generators)
+        self.net = AgentEnsemble(slots, self.obs_dim + act_dim, 1, hidden, n_seeds, generators, dot_output=True)
 
     def observe(self, obs: torch.Tensor, params: TensorDictBase | None = None) -> torch.Tensor:
         """First-layer pre-activation of the observations, bias in: [M * A, B, D] (IDDPG) or [M, B, D] (the joint

@@ -78,7 +78,9 @@ class MADDPG(Algorithm):
     off_policy: ClassVar[bool] = True
     schema: ClassVar[type] = MADDPGConfig
     centralised: ClassVar[bool] = True  # each critic sees every predator's observation and action
-    numerics: ClassVar[int] = 2  # 2: output layers run padded to 16 columns (`models.narrow_output`); IDDPG too
+    # 2: output layers run padded to 16 columns (`models.narrow_output`); 3: in fp32 on the CPU the critics' one
+    # column is a dot product (`models.dot_output`; bf16 makes numerics 2's bits). IDDPG too.
+    numerics: ClassVar[int] = 3
 
     def __init__(self, cfg: DictConfig, env: LeaderFollowerEnv, seeds: list[int]) -> None:
         super().__init__(cfg, env, seeds)
