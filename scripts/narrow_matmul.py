@@ -1,5 +1,6 @@
 """An output layer's matmuls at its own width against padded to `models.NARROW` columns (issue 25), one thread:
-the forward (baddbmm) and the weights' gradient (x^T dy), at MADDPG's and MAPPO's shapes, one seed and ten.
+the forward (baddbmm), the weights' gradient (x^T dy) and the input's (dy w^T), at MADDPG's and MAPPO's shapes,
+one seed and ten; a one-column layer also as a dot product (`models.dot_output`, MADDPG's critics in fp32).
 
     python scripts/narrow_matmul.py [--threads 1] [--repeats 200]
 
@@ -16,7 +17,7 @@ import time
 import torch
 import torch.nn.functional as F
 
-from lf_torchrl.agents.models import NARROW
+from lf_torchrl.agents.models import NARROW, dot_output
 from lf_torchrl.benchmarks.common import machine
 
 # (what, slots, rows, hidden, out): a seed's 4 actors and 4 critics (MADDPG, batch 1,024), its 4 actors and 2
@@ -43,13 +44,25 @@ def timed(fn, repeats: int) -> float:
 
 
 def calls(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor, dy: torch.Tensor, pad: int) -> dict:
-    """The four products timed: the forward and the weights' gradient, at the layer's width and padded."""
-    return {
+    """The products timed: the forward, the weights' gradient and the input's, at the layer's width and padded; a
+    one-column layer also as the critics' dot product (`models.dot_output`) and the elementwise passes of its
+    backward."""
+    wt = w.transpose(1, 2)
+    out = {
         "forward": lambda: torch.baddbmm(b, x, w),
         "forward_padded": lambda: torch.baddbmm(F.pad(b, (0, pad)), x, F.pad(w, (0, pad))),
         "weight_grad": lambda: torch.bmm(x.transpose(1, 2), dy),
         "weight_grad_padded": lambda: torch.bmm(x.transpose(1, 2), F.pad(dy, (0, pad))),
+        "input_grad": lambda: torch.bmm(dy, wt),
+        "input_grad_padded": lambda: torch.bmm(F.pad(dy, (0, pad)), F.pad(w, (0, pad)).transpose(1, 2)),
     }
+    if w.shape[-1] == 1:
+        out |= {
+            "forward_dot": lambda: dot_output(x, w, b),
+            "weight_grad_dot": lambda: (dy * x).sum(1, keepdim=True),
+            "input_grad_dot": lambda: dy * wt,
+        }
+    return out
 
 
 def main() -> None:
@@ -68,6 +81,12 @@ def main() -> None:
             line |= {k: round(v, 1) for k, v in us.items()}
             line["forward_speedup"] = round(us["forward"] / us["forward_padded"], 2)
             line["weight_grad_speedup"] = round(us["weight_grad"] / us["weight_grad_padded"], 2)
+            line["input_grad_speedup"] = round(us["input_grad"] / us["input_grad_padded"], 2)
+            if out == 1:  # the dot product against the padded product, all three passes
+                parts = ("forward", "weight_grad", "input_grad")
+                line["dot_speedup_vs_padded"] = round(
+                    sum(us[f"{p}_padded"] for p in parts) / sum(us[f"{p}_dot"] for p in parts), 2
+                )
             print(json.dumps(line), flush=True)
     print(json.dumps({"machine": machine() | {"torch_threads": args.threads}}))
 
