@@ -90,7 +90,7 @@ class AgentEnsemble(nn.Module):
         """Layers from `start` on; with `start=1`, x is the first layer's pre-activation [M * A, B, hidden] (and
         is overwritten). `per_slot`: x is one input per parameter slot, [M * slots, B, .] (agents that share a
         network and see the same input need it once). `params`: run with these weights (see `layer`). With
-        `dot_output`, a one-column output layer on the CPU in fp32 is a dot product (`dot_output`)."""
+        `dot_output`, a one-column output layer on the CPU in fp32 is a dot product (the function `dot_output`)."""
         if start:
             x = relu_(x)  # in place: the pre-activation is the caller's fresh sum, needed by no backward
         last = len(self.weights) - 1
