@@ -144,59 +144,41 @@ def test_ensemble_matches_separate_linear_layers() -> None:
 
 @pytest.mark.parametrize("precision", ["fp32", "bf16"])
 @pytest.mark.parametrize("out", [1, 7, 16])
-def test_a_narrow_output_layer_runs_padded_with_the_plain_layers_values_and_gradients(out: int, precision: str) -> None:
-    """An ensemble whose output is narrower than `models.NARROW` runs it padded (`narrow_output`): the values and
-    the weights' gradients of the plain product, here against a hand-written plain forward."""
+@pytest.mark.parametrize("dot", [False, True], ids=["plain", "dot_output"])
+def test_a_narrow_output_layer_runs_padded_with_the_plain_layers_values_and_gradients(
+    out: int, precision: str, dot: bool
+) -> None:
+    """An ensemble whose output is narrower than `models.NARROW` runs it padded (`narrow_output`); with `dot_output`
+    (the critics', MADDPG numerics 3) a one-column layer runs in fp32 as a dot product (`models.dot_output`), in
+    bf16 padded (numerics 2's bits). Either way: the values and the gradients of the plain product, here against a
+    hand-written plain forward."""
     torch.manual_seed(0)
-    net = AgentEnsemble([0, 1, 2, 3], 24, out, (64,))
+    net = AgentEnsemble([0, 1, 2, 3], 24, out, (64,), dot_output=dot)
     x = torch.randn(4, 50, 24)
     with (
         torch.autocast("cpu", dtype=torch.bfloat16, enabled=precision == "bf16"),
         mock.patch.object(models, "narrow_output", wraps=models.narrow_output) as padded,
+        mock.patch.object(models, "dot_output", wraps=models.dot_output) as dotted,
     ):
         y = net(x)
         h = torch.baddbmm(net.biases[0], x, net.weights[0]).relu()
         plain = torch.baddbmm(net.biases[1], h, net.weights[1])
-    assert padded.call_count == (out < models.NARROW)
+    as_dot = dot and out == 1 and precision == "fp32"
+    assert (dotted.call_count, padded.call_count) == (as_dot, out < models.NARROW and not as_dot)
     assert y.shape == plain.shape == (4, 50, out)
     tol = {"rtol": 1e-5, "atol": 1e-5} if precision == "fp32" else {"rtol": 1e-2, "atol": 1e-2}  # bf16: 8 bits
     torch.testing.assert_close(y, plain, **tol)
     dy = torch.randn_like(y)
     params = (net.weights[1], net.biases[1], net.weights[0])
     for got, want in zip(torch.autograd.grad(y, params, dy), torch.autograd.grad(plain, params, dy), strict=True):
-        torch.testing.assert_close(got, want, rtol=1e-5 if precision == "fp32" else 1e-2, atol=1e-4)
-
-
-@pytest.mark.parametrize("precision", ["fp32", "bf16"])
-def test_a_critics_one_column_is_a_dot_product_in_fp32_with_the_plain_layers_values_and_gradients(
-    precision: str,
-) -> None:
-    """The critics' ensemble (`dot_output`) runs its one-column output layer as a dot product in fp32
-    (`models.dot_output`, MADDPG numerics 3) and padded in bf16 (numerics 2's bits): either way the values and the
-    gradients of the plain product, here against a hand-written plain forward."""
-    layout = JointLayout(obs_dims=(6, 8, 8), act_dims=(4, 2, 2))
-    critics = Critics(layout, (64,), centralised=False, share_follower_params=False)
-    net = critics.net
-    assert net.dot_output and not AgentEnsemble([0, 1], 5, 7, (8,), dot_output=True).dot_output  # one column only
-    torch.manual_seed(0)
-    x = torch.randn(3, 50, net.weights[0].shape[1])
-    with (
-        torch.autocast("cpu", dtype=torch.bfloat16, enabled=precision == "bf16"),
-        mock.patch.object(models, "dot_output", wraps=models.dot_output) as dot,
-        mock.patch.object(models, "narrow_output", wraps=models.narrow_output) as padded,
-    ):
-        y = net(x)
-        h = torch.baddbmm(net.biases[0], x, net.weights[0]).relu()
-        plain = torch.baddbmm(net.biases[1], h, net.weights[1])
-    assert (dot.call_count, padded.call_count) == ((1, 0) if precision == "fp32" else (0, 1))
-    assert y.shape == plain.shape == (3, 50, 1)
-    tol = {"rtol": 1e-5, "atol": 1e-5} if precision == "fp32" else {"rtol": 1e-2, "atol": 1e-2}
-    torch.testing.assert_close(y, plain, **tol)
-    dy = torch.randn_like(y)
-    params = (net.weights[1], net.biases[1], net.weights[0])
-    for got, want in zip(torch.autograd.grad(y, params, dy), torch.autograd.grad(plain, params, dy), strict=True):
         assert want.abs().sum() > 0
         torch.testing.assert_close(got, want, rtol=1e-5 if precision == "fp32" else 1e-2, atol=1e-4)
+
+
+def test_the_critics_and_only_they_run_their_one_column_as_a_dot_product() -> None:
+    layout = JointLayout(obs_dims=(6, 8, 8), act_dims=(4, 2, 2))
+    assert Critics(layout, (16,), centralised=True, share_follower_params=False).net.dot_output
+    assert not Actors(layout, (16,), share_follower_params=False).net.dot_output
 
 
 @pytest.mark.parametrize("precision", ["fp32", "bf16"])
