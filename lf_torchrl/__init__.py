@@ -1,5 +1,9 @@
 """lf-torchrl: the Leader-Follower predator-prey study of Tanda et al. (2019) on TorchRL."""
 
+from lf_torchrl.mkl import use_mkl_kernels
+
+use_mkl_kernels()  # on an AMD CPU, MKL's own fp32 kernels: before the process's first matmul (lf_torchrl/mkl.py)
+
 __all__ = ["COMMANDS", "LeaderFollowerEnv"]
 
 

@@ -17,7 +17,7 @@ from tensordict import TensorDictBase
 from torchrl.collectors import Collector
 from tqdm import tqdm
 
-from lf_torchrl import checkpoint
+from lf_torchrl import checkpoint, mkl
 from lf_torchrl.agents.maddpg import PRECISIONS
 from lf_torchrl.captures import per_seed_capture_stats
 from lf_torchrl.checkpoint import Progress
@@ -88,6 +88,7 @@ class Experiment:
             buffers = f": replay buffers {need / 2**30:.1f} GiB" if need else ""  # on-policy keeps none
             print(f"[lf-train] seeds {seeds} in one process{buffers}", file=sys.stderr)
         warn_if_bf16_is_emulated(algo_precision=cfg.algo.precision, device=cfg.device)
+        warn_if_mkl_is_generic(device=cfg.device)
         self.cores = FreeCores() if cfg.threads == 0 else None  # threads: 0 follows the cores others leave free
         if self.cores is not None:
             time.sleep(0.1)  # a first look at what the other processes use (10 ticks of 10 ms on 2 cores)
@@ -243,6 +244,20 @@ def warn_if_bf16_is_emulated(algo_precision: str, device: str) -> None:
             "its digits also differ from a CPU with AMX",
             file=sys.stderr,
         )
+
+
+def warn_if_mkl_is_generic(device: str) -> None:
+    """One line where MKL runs its generic fp32 code on an AMD CPU (lf_torchrl/mkl.py could not answer its vendor
+    check): there fp32 matmuls run at up to half their speed."""
+    if torch.device(device).type != "cpu" or mkl.cpu_vendor() != "AuthenticAMD" or mkl.mkl_branch() != 0:
+        return
+    status = mkl.use_mkl_kernels()
+    why = {"loaded": "torch was imported before lf_torchrl"}.get(status, status)
+    print(
+        f"[lf-train] MKL runs its generic fp32 code on this AMD CPU ({cpu_model()}; {why}): fp32 matmuls 1.1-2x "
+        "slower than MKL's own kernels (lf_torchrl/mkl.py)",
+        file=sys.stderr,
+    )
 
 
 def earlier_stretches(resume_from: list[dict] | None) -> list[dict]:

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import torch
 
+from lf_torchrl import mkl
+
 CODE_PATHS = ("lf_torchrl", "conf", "pyproject.toml")  # what "dirty" looks at: the code, not outputs/
 NATIVE_BF16_FLAGS = {"amx_bf16": "AMX", "avx512_bf16": "AVX512_BF16"}  # /proc/cpuinfo flag -> name
 
@@ -55,7 +57,10 @@ def matmul_kind(device: str = "cpu") -> str:
         return torch.cuda.get_device_name(dev)
     isa = torch.backends.cpu.get_cpu_capability()  # the kernels torch picked: AVX512, AVX2, ...
     bf16 = native_bf16()
-    return f"{isa}+{bf16}" if bf16 else f"{isa} (bf16 emulated)"
+    kind = f"{isa}+{bf16}" if bf16 else f"{isa} (bf16 emulated)"
+    if mkl.cpu_vendor() == "AuthenticAMD" and mkl.mkl_branch():  # MKL's own kernels, not its generic path
+        kind += f" MKL path {mkl.mkl_branch()}"
+    return kind
 
 
 def footing(numerics: int, precision: str, device: str = "cpu", compiled: bool = False) -> str:

@@ -17,6 +17,9 @@ breaks the graph. `--global-rng` draws from torch's global generator instead, so
 
 from __future__ import annotations
 
+import lf_torchrl  # noqa: F401  (before torch: on an AMD CPU, MKL's own kernels as in lf-train; lf_torchrl/mkl.py)
+
+# isort: split
 import argparse
 import json
 import statistics

@@ -8,6 +8,9 @@ Prints one JSON line a population size: each way's seconds per update and their 
 
 from __future__ import annotations
 
+import lf_torchrl  # noqa: F401  (before torch: on an AMD CPU, MKL's own kernels as in lf-train; lf_torchrl/mkl.py)
+
+# isort: split
 import argparse
 import json
 import statistics

@@ -9,6 +9,9 @@ Prints one JSON line a shape: microseconds a call, plain and padded, and their r
 
 from __future__ import annotations
 
+import lf_torchrl  # noqa: F401  (before torch: on an AMD CPU, MKL's own kernels as in lf-train; lf_torchrl/mkl.py)
+
+# isort: split
 import argparse
 import json
 import statistics

@@ -23,6 +23,9 @@ def pytest_configure(config) -> None:
         os.environ[var] = str(home / sub)
     for var in [v for v in os.environ if v.startswith(LEAKY_PREFIXES)]:
         del os.environ[var]
+    # The package before torch, as the lf-* commands import it: on an AMD CPU that is what lets MKL run its own
+    # kernels (lf_torchrl/mkl.py), so the tests train on the matmuls the commands they start do.
+    import lf_torchrl  # noqa: F401
 
 
 def pytest_unconfigure(config) -> None:

@@ -194,6 +194,7 @@ def fastest(x: torch.Tensor, y: torch.Tensor) -> tuple[torch.Tensor, torch.Tenso
 
 def machine() -> dict:
     """What the figures were measured on: a speed is only this machine's scale (bf16 above all)."""
+    from lf_torchrl import mkl
     from lf_torchrl.provenance import cpu_model, matmul_kind, native_bf16
 
     return {
@@ -205,5 +206,6 @@ def machine() -> dict:
         "cpu_model": cpu_model(),
         "native_bf16": native_bf16(),  # AMX or AVX512_BF16; None: bf16 matmuls are emulated here
         "matmul": matmul_kind(),
+        "mkl": {"kernels": mkl.use_mkl_kernels(), "branch": mkl.mkl_branch()},  # branch 0: MKL's generic code
         "cuda": torch.cuda.get_device_name() if torch.cuda.is_available() else None,
     }

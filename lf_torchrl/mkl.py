@@ -1,0 +1,111 @@
+"""MKL's own kernels on an AMD CPU (issue 25: fp32 matmuls at what the machine can do).
+
+torch's x86 CPU build does its fp32 matmuls in Intel's MKL, which asks `mkl_serv_intel_cpu_true()` whether the
+CPU is Intel's and, where it is not, runs a generic code path instead of the AVX2 or AVX-512 kernels the CPU
+has. On a 2-core AMD EPYC with AVX-512 (torch 2.13, MKL 2024.2, one thread) that path ran a 1024^3 sgemm at
+34 GFLOP/s against 78 with MKL's AVX-512 kernels (OpenBLAS: 61), and MADDPG's update round 1.3-1.55x slower.
+
+`use_mkl_kernels()`, called when the package is imported, builds once (with the machine's C compiler, into
+the user's cache) a library whose only function answers that question yes, and loads it into the global
+symbol scope, where MKL's lazily bound call finds it. It has to come before the process's first MKL call (MKL
+picks its kernels then); `mkl_branch()` reads the code path MKL picked, and `provenance.matmul_kind` names it,
+so a run's footing says which kernels made its digits. bf16 matmuls are oneDNN's, which looks at the CPU's
+features, not its vendor. `LF_TORCHRL_MKL_AMD=generic` keeps MKL's generic path (the digits of AMD runs before
+this module). TorchRL and torch offer no switch for this (MKL's `MKL_CBWR=AVX2` did not speed up the round).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import hashlib
+import os
+import platform
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+SOURCE = "int mkl_serv_intel_cpu_true(void) { return 1; }\n"
+ENV = "LF_TORCHRL_MKL_AMD"  # "generic": leave MKL's vendor check as it is
+
+_state: dict[str, str] = {}  # what use_mkl_kernels did: "loaded", or why not
+
+
+def cpu_vendor() -> str:
+    """/proc/cpuinfo's vendor_id (`AuthenticAMD`, `GenuineIntel`), empty where there is none."""
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return ""
+    line = next((ln for ln in text.splitlines() if ln.startswith("vendor_id")), "")
+    return line.partition(":")[2].strip()
+
+
+def cache_dir() -> Path:
+    """$XDG_CACHE_HOME/lf-torchrl (~/.cache/lf-torchrl), or the temp dir where the home cannot be written."""
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    path = Path(base) / "lf-torchrl"
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        return path
+    except OSError:
+        return Path(tempfile.gettempdir())
+
+
+def build(directory: Path) -> Path | None:
+    """The library, compiled into `directory` if it is not there yet (written to a temp name, then renamed: two
+    processes may build it at once); None without a C compiler or when the compiler fails."""
+    target = directory / f"mkl_vendor_{hashlib.sha256(SOURCE.encode()).hexdigest()[:12]}.so"
+    if target.exists():
+        return target
+    compiler = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
+    if compiler is None:
+        return None
+    with tempfile.TemporaryDirectory(dir=directory) as tmp:
+        src, out = Path(tmp) / "vendor.c", Path(tmp) / "vendor.so"
+        src.write_text(SOURCE)
+        done = subprocess.run([compiler, "-shared", "-fPIC", "-O1", "-o", str(out), str(src)], capture_output=True)
+        if done.returncode != 0 or not out.exists():
+            return None
+        os.replace(out, target)
+    return target
+
+
+def use_mkl_kernels() -> str:
+    """On an x86-64 Linux AMD CPU, let MKL run its own kernels (see the module). Returns what it did: `loaded`,
+    `not AMD`, `kept generic (LF_TORCHRL_MKL_AMD=generic)`, or `no C compiler`. Once a process."""
+    if _state:
+        return _state["status"]
+    if platform.system() != "Linux" or platform.machine() != "x86_64" or cpu_vendor() != "AuthenticAMD":
+        status = "not AMD"
+    elif os.environ.get(ENV, "").lower() == "generic":
+        status = f"kept generic ({ENV}=generic)"
+    else:
+        try:
+            lib = build(cache_dir())
+        except OSError:
+            lib = None
+        if lib is None:
+            status = "no C compiler"
+        else:
+            ctypes.CDLL(str(lib), mode=ctypes.RTLD_GLOBAL)
+            status = "loaded"
+    _state["status"] = status
+    return status
+
+
+@functools.cache
+def mkl_branch() -> int | None:
+    """The code path MKL runs in this process (`mkl_serv_cpu_detect`: 0 its generic one; on the AVX-512 EPYC 7
+    once its vendor check is answered), None where torch has no MKL. Reading it fixes the path: call it after
+    `use_mkl_kernels`, as `provenance.matmul_kind` does."""
+    import torch
+
+    if not torch.backends.mkl.is_available():
+        return None
+    try:
+        lib = ctypes.CDLL(str(Path(torch.__file__).parent / "lib" / "libtorch_cpu.so"))
+        return int(lib.mkl_serv_cpu_detect())
+    except (OSError, AttributeError):
+        return None

@@ -1,0 +1,74 @@
+"""MKL's own kernels on an AMD CPU (lf_torchrl/mkl.py): the library it builds, the kernels MKL then runs, and the
+footing that names them."""
+
+import ctypes
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from lf_torchrl import mkl
+from lf_torchrl.train import run
+from runs import tiny_cfg
+
+# In a new process: what MKL runs, the footing's matmul kind, and a product checked against float64.
+PROBE = """
+import json, torch
+from lf_torchrl import mkl
+from lf_torchrl.provenance import matmul_kind
+g = torch.Generator().manual_seed(0)
+a, b = torch.randn(4, 300, 200, generator=g), torch.randn(4, 200, 100, generator=g)
+err = ((a @ b).double() - a.double() @ b.double()).abs().max().item()
+print(json.dumps({"branch": mkl.mkl_branch(), "kind": matmul_kind(), "status": mkl.use_mkl_kernels(), "err": err}))
+"""
+
+
+def probe(first: str, **env: str) -> dict:
+    code = f"import {first}\n" + PROBE  # `import torch` first: torch (and MKL) load before the package
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env={**os.environ, **env})
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None, reason="needs a C compiler")
+def test_the_vendor_library_builds_once_and_answers_yes(tmp_path: Path, monkeypatch) -> None:
+    lib = mkl.build(tmp_path)
+    assert lib is not None and lib.parent == tmp_path
+    assert ctypes.CDLL(str(lib)).mkl_serv_intel_cpu_true() == 1
+    built = lib.stat().st_mtime_ns
+    assert mkl.build(tmp_path) == lib and lib.stat().st_mtime_ns == built  # cached, not rebuilt
+    assert [p.name for p in tmp_path.iterdir()] == [lib.name]  # no temp files left
+    monkeypatch.setattr(mkl.shutil, "which", lambda name: None)  # no compiler: nothing built, no error
+    (elsewhere := tmp_path / "elsewhere").mkdir()
+    assert mkl.build(elsewhere) is None and not any(elsewhere.iterdir())
+
+
+def test_mkl_runs_its_own_kernels_on_an_amd_cpu_and_the_footing_names_them() -> None:
+    fast, generic = probe("lf_torchrl"), probe("lf_torchrl", LF_TORCHRL_MKL_AMD="generic")
+    late = probe("torch")  # torch before the package: MKL has chosen its kernels already
+    for got in (fast, generic, late):
+        assert got["err"] < 1e-3  # fp32 products of 200 terms, against float64
+    if mkl.cpu_vendor() != "AuthenticAMD" or fast["branch"] is None:  # Intel's CPU, or no MKL: nothing changes
+        assert fast["status"] in ("not AMD", "loaded") and fast["kind"] == generic["kind"] == late["kind"]
+        assert "MKL path" not in fast["kind"]
+        return
+    assert fast["status"] == "loaded" and fast["branch"] > 0
+    assert fast["kind"].endswith(f" MKL path {fast['branch']}")
+    assert generic["status"].startswith("kept generic") and generic["branch"] == 0
+    assert late["branch"] == 0 and generic["kind"] == late["kind"] == fast["kind"].rsplit(" MKL path", 1)[0]
+
+
+def test_mkls_generic_code_on_an_amd_cpu_is_said_in_one_line(tmp_path: Path, monkeypatch, capsys) -> None:
+    from lf_torchrl import experiment
+
+    monkeypatch.setattr(experiment.mkl, "cpu_vendor", lambda: "AuthenticAMD")
+    for branch, said in ((0, True), (7, False)):
+        monkeypatch.setattr(experiment.mkl, "mkl_branch", lambda branch=branch: branch)
+        run(tiny_cfg("experiment.episodes=4"), tmp_path / str(branch))
+        lines = [ln for ln in capsys.readouterr().err.splitlines() if "generic fp32 code" in ln]
+        assert len(lines) == (1 if said else 0)
+        assert not said or lines[0].startswith("[lf-train] MKL runs its generic fp32 code on this AMD CPU")
