@@ -1,0 +1,3 @@
+- reward=case2
+- seed=10
+- threads=1

@@ -1,0 +1,4 @@
+- reward=case2
+- seed=11
+- experiment.seeds=2
+- threads=1
