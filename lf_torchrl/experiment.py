@@ -248,14 +248,14 @@ def warn_if_bf16_is_emulated(algo_precision: str, device: str) -> None:
 
 def warn_if_mkl_is_generic(device: str) -> None:
     """One line where MKL runs its generic fp32 code on an AMD CPU (lf_torchrl/mkl.py could not answer its vendor
-    check): there fp32 matmuls run at up to half their speed."""
+    check): there fp32 matmuls run ~1.5x slower."""
     if torch.device(device).type != "cpu" or mkl.cpu_vendor() != "AuthenticAMD" or mkl.mkl_branch() != 0:
         return
     status = mkl.use_mkl_kernels()
     why = {"loaded": "torch was imported before lf_torchrl"}.get(status, status)
     print(
-        f"[lf-train] MKL runs its generic fp32 code on this AMD CPU ({cpu_model()}; {why}): fp32 matmuls 1.1-2x "
-        "slower than MKL's own kernels (lf_torchrl/mkl.py)",
+        f"[lf-train] MKL runs its generic fp32 code on this AMD CPU ({cpu_model()}; {why}): fp32 matmuls ~1.5x "
+        "slower than with MKL's own kernels, a MADDPG round 1.1-1.2x (lf_torchrl/mkl.py)",
         file=sys.stderr,
     )
 

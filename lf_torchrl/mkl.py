@@ -2,8 +2,9 @@
 
 torch's x86 CPU build does its fp32 matmuls in Intel's MKL, which asks `mkl_serv_intel_cpu_true()` whether the
 CPU is Intel's and, where it is not, runs a generic code path instead of the AVX2 or AVX-512 kernels the CPU
-has. On a 2-core AMD EPYC with AVX-512 (torch 2.13, MKL 2024.2, one thread) that path ran a 1024^3 sgemm at
-34 GFLOP/s against 78 with MKL's AVX-512 kernels (OpenBLAS: 61), and MADDPG's update round 1.3-1.55x slower.
+has. On a 2-core AMD EPYC with AVX-512 (torch 2.13, MKL 2024.2, one thread; `python scripts/mkl_amd.py`, processes
+alternated) that path ran a 1024^3 sgemm at 55 GFLOP/s against 80 with MKL's own kernels, the hidden layers' bmm
+1.5x slower, and MADDPG's update round 1.12x (one seed) and 1.21x (ten) slower.
 
 `use_mkl_kernels()`, called when the package is imported, builds once (with the machine's C compiler, into
 the user's cache) a library whose only function answers that question yes, and loads it into the global
@@ -74,7 +75,8 @@ def build(directory: Path) -> Path | None:
 
 def use_mkl_kernels() -> str:
     """On an x86-64 Linux AMD CPU, let MKL run its own kernels (see the module). Returns what it did: `loaded`,
-    `not AMD`, `kept generic (LF_TORCHRL_MKL_AMD=generic)`, or `no C compiler`. Once a process."""
+    `not AMD`, `kept generic (LF_TORCHRL_MKL_AMD=generic)`, `no C compiler` or `not built (the error)`. Once a
+    process."""
     if _state:
         return _state["status"]
     if platform.system() != "Linux" or platform.machine() != "x86_64" or cpu_vendor() != "AuthenticAMD":
@@ -84,13 +86,11 @@ def use_mkl_kernels() -> str:
     else:
         try:
             lib = build(cache_dir())
-        except OSError:
-            lib = None
-        if lib is None:
-            status = "no C compiler"
-        else:
-            ctypes.CDLL(str(lib), mode=ctypes.RTLD_GLOBAL)
-            status = "loaded"
+            status = "no C compiler" if lib is None else "loaded"
+            if lib is not None:
+                ctypes.CDLL(str(lib), mode=ctypes.RTLD_GLOBAL)
+        except OSError as e:  # a cache and a temp dir that cannot be written, a library that does not load
+            status = f"not built ({e.__class__.__name__}: {e})"
     _state["status"] = status
     return status
 
