@@ -2,6 +2,9 @@
 until it bumps its algorithm's `numerics` (`Algorithm.numerics`) and records them again
 (`python tests/test_footing.py --record`)."""
 
+import lf_torchrl  # noqa: F401  (before torch, as under pytest: on an AMD CPU, MKL's own kernels; lf_torchrl/mkl.py)
+
+# isort: split
 import csv
 import hashlib
 import json
