@@ -52,11 +52,12 @@ def test_mkl_runs_its_own_kernels_on_an_amd_cpu_and_the_footing_names_them() -> 
     late = probe("torch")  # torch before the package: MKL has chosen its kernels already
     for got in (fast, generic, late):
         assert got["err"] < 1e-3  # fp32 products of 200 terms, against float64
-    if mkl.cpu_vendor() != "AuthenticAMD" or fast["branch"] is None:  # Intel's CPU, or no MKL: nothing changes
-        assert fast["status"] in ("not AMD", "loaded") and fast["kind"] == generic["kind"] == late["kind"]
-        assert "MKL path" not in fast["kind"]
+    amd, compiler = mkl.cpu_vendor() == "AuthenticAMD", bool(shutil.which("cc") or shutil.which("gcc"))
+    assert fast["status"] == ("loaded" if amd and compiler else "no C compiler" if amd else "not AMD")
+    if fast["status"] != "loaded" or fast["branch"] is None:  # Intel's CPU, no compiler, or no MKL: nothing changes
+        assert fast["kind"] == generic["kind"] == late["kind"] and "MKL path" not in fast["kind"]
         return
-    assert fast["status"] == "loaded" and fast["branch"] > 0
+    assert fast["branch"] > 0
     assert fast["kind"].endswith(f" MKL path {fast['branch']}")
     assert generic["status"].startswith("kept generic") and generic["branch"] == 0
     assert late["branch"] == 0 and generic["kind"] == late["kind"] == fast["kind"].rsplit(" MKL path", 1)[0]
