@@ -2,7 +2,7 @@
 
 from lf_torchrl.mkl import use_mkl_kernels
 
-use_mkl_kernels()  # on an AMD CPU, MKL's own fp32 kernels: before the process's first matmul (lf_torchrl/mkl.py)
+use_mkl_kernels()  # on an AMD CPU, MKL's own fp32 kernels: only before torch loads (lf_torchrl/mkl.py)
 
 __all__ = ["COMMANDS", "LeaderFollowerEnv"]
 

@@ -8,8 +8,9 @@ alternated) that path ran a 1024^3 sgemm at 55 GFLOP/s against 80 with MKL's own
 
 `use_mkl_kernels()`, called when the package is imported, builds once (with the machine's C compiler, into
 the user's cache) a library whose only function answers that question yes, and loads it into the global
-symbol scope, where MKL's lazily bound call finds it. It has to come before the process's first MKL call (MKL
-picks its kernels then); `mkl_branch()` reads the code path MKL picked, and `provenance.matmul_kind` names it,
+symbol scope. It has to come before torch loads: libtorch binds MKL's call to the first definition in that scope
+when it loads (loaded after `import torch`, the library changes nothing; tests/test_mkl.py starts a process each
+way). `mkl_branch()` reads the code path MKL picked, and `provenance.matmul_kind` names it,
 so a run's footing says which kernels made its digits. bf16 matmuls are oneDNN's, which looks at the CPU's
 features, not its vendor. `LF_TORCHRL_MKL_AMD=generic` keeps MKL's generic path (the digits of AMD runs before
 this module). TorchRL and torch offer no switch for this (MKL's `MKL_CBWR=AVX2` did not speed up the round).
