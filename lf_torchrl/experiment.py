@@ -106,6 +106,7 @@ class Experiment:
         prov = provenance(numerics, cfg.algo.precision, seeds, cfg.device, parts.algorithm.compiled)
         here = {**prov, "from_episode": self.episodes}
         self.stretches = [*earlier_stretches(resume_from), here]
+        warn_if_the_footing_changes(self.stretches)
         exp = cfg.experiment
         total_frames = exp.episodes * self.max_steps
         self.frames_per_batch = exp.num_envs * exp.steps_per_batch
@@ -258,6 +259,18 @@ def warn_if_mkl_is_generic(device: str) -> None:
         "slower than with MKL's own kernels, a MADDPG round 1.1-1.2x (lf_torchrl/mkl.py)",
         file=sys.stderr,
     )
+
+
+def warn_if_the_footing_changes(stretches: list[dict]) -> None:
+    """One line where a resumed run goes on with other digits than it was trained with (another numerics, precision
+    or matmul kind): its summary will call the footing mixed."""
+    before, now = stretches[-2].get("footing") if len(stretches) > 1 else None, stretches[-1]["footing"]
+    if before is not None and before != now:
+        hint = " (LF_TORCHRL_MKL_AMD=generic gives MKL's generic code back)" if "MKL path" in now else ""
+        print(
+            f"[lf-train] resuming a run trained on footing {before!r} on {now!r}: its footing will be mixed{hint}",
+            file=sys.stderr,
+        )
 
 
 def earlier_stretches(resume_from: list[dict] | None) -> list[dict]:

@@ -35,9 +35,15 @@ def test_a_run_records_what_trained_it_and_the_report_reads_it(tmp_path: Path) -
     assert read.provenance == json.loads((tmp_path / "case1_maddpg_seed0" / "summary.json").read_text())["provenance"]
 
 
-def test_a_resumed_run_lists_its_stretches_and_a_footing_change_is_called_mixed(tmp_path: Path) -> None:
-    cut = tmp_path / "cut"
-    assert run(tiny_cfg("experiment.stop_after_batches=3"), cut) is None
+def test_a_resumed_run_lists_its_stretches_and_a_footing_change_is_called_mixed(tmp_path: Path, capsys) -> None:
+    def said() -> list[str]:
+        return [ln for ln in capsys.readouterr().err.splitlines() if "its footing will be mixed" in ln]
+
+    cut, same = tmp_path / "cut", tmp_path / "same"
+    for d in (cut, same):
+        assert run(tiny_cfg("experiment.stop_after_batches=3"), d) is None
+    assert run(tiny_cfg("resume=auto"), same)["provenance"]["footing"] == footing(ALGORITHMS["maddpg"].numerics, "fp32")
+    assert said() == []  # the same footing: nothing to say
     payload = checkpoint.load(cut / checkpoint.CHECKPOINT)
     assert [s["from_episode"] for s in payload["provenance"]] == [0]
     payload["provenance"][0]["footing"] = "n1 fp32 AVX2"  # as if its first stretch ran on another machine
@@ -45,6 +51,8 @@ def test_a_resumed_run_lists_its_stretches_and_a_footing_change_is_called_mixed(
     prov = run(tiny_cfg("resume=auto"), cut)["provenance"]
     assert [s["from_episode"] for s in prov["stretches"]] == [0, 6]  # 3 batches of 2 episodes
     assert prov["footing"] == f"mixed: n1 fp32 AVX2 + {footing(ALGORITHMS['maddpg'].numerics, 'fp32')}"
+    (line,) = said()
+    assert line.startswith("[lf-train] resuming a run trained on footing 'n1 fp32 AVX2' on 'n")
 
 
 def test_a_code_change_makes_the_tree_dirty(tmp_path: Path) -> None:
