@@ -266,7 +266,8 @@ def warn_if_the_footing_changes(stretches: list[dict]) -> None:
     or matmul kind): its summary will call the footing mixed."""
     before, now = stretches[-2].get("footing") if len(stretches) > 1 else None, stretches[-1]["footing"]
     if before is not None and before != now:
-        hint = " (LF_TORCHRL_MKL_AMD=generic gives MKL's generic code back)" if "MKL path" in now else ""
+        gained_mkl = "MKL path" in now and "MKL path" not in before
+        hint = " (LF_TORCHRL_MKL_AMD=generic gives MKL's generic code back)" if gained_mkl else ""
         print(
             f"[lf-train] resuming a run trained on footing {before!r} on {now!r}: its footing will be mixed{hint}",
             file=sys.stderr,

@@ -34,14 +34,21 @@ ENV = "LF_TORCHRL_MKL_AMD"  # "generic": leave MKL's vendor check as it is
 _state: dict[str, str] = {}  # what use_mkl_kernels did: "loaded", or why not
 
 
-def cpu_vendor() -> str:
-    """/proc/cpuinfo's vendor_id (`AuthenticAMD`, `GenuineIntel`), empty where there is none."""
+@functools.cache
+def cpuinfo(*keys: str) -> str:
+    """The value of the first /proc/cpuinfo line that starts with one of `keys` (Linux), empty where there is none.
+    Here, not in `provenance`, because this module must not import torch."""
     try:
         text = Path("/proc/cpuinfo").read_text()
     except OSError:
         return ""
-    line = next((ln for ln in text.splitlines() if ln.startswith("vendor_id")), "")
+    line = next((ln for ln in text.splitlines() if ln.startswith(keys)), "")
     return line.partition(":")[2].strip()
+
+
+def cpu_vendor() -> str:
+    """/proc/cpuinfo's vendor_id (`AuthenticAMD`, `GenuineIntel`), empty where there is none."""
+    return cpuinfo("vendor_id")
 
 
 def cache_dir() -> Path:

@@ -10,7 +10,6 @@ matmuls (AMX, AVX512-BF16) and one that emulates them, so that is part of the fo
 
 from __future__ import annotations
 
-import functools
 import platform
 import subprocess
 from pathlib import Path
@@ -23,25 +22,13 @@ CODE_PATHS = ("lf_torchrl", "conf", "pyproject.toml")  # what "dirty" looks at: 
 NATIVE_BF16_FLAGS = {"amx_bf16": "AMX", "avx512_bf16": "AVX512_BF16"}  # /proc/cpuinfo flag -> name
 
 
-@functools.cache
 def cpu_flags() -> frozenset[str]:
     """The CPU's feature flags (Linux), empty where /proc/cpuinfo is not there."""
-    try:
-        text = Path("/proc/cpuinfo").read_text()
-    except OSError:
-        return frozenset()
-    line = next((ln for ln in text.splitlines() if ln.startswith(("flags", "Features"))), "")
-    return frozenset(line.partition(":")[2].split())
+    return frozenset(mkl.cpuinfo("flags", "Features").split())
 
 
-@functools.cache
 def cpu_model() -> str:
-    try:
-        text = Path("/proc/cpuinfo").read_text()
-    except OSError:
-        return platform.processor() or platform.machine()
-    line = next((ln for ln in text.splitlines() if ln.startswith("model name")), "")
-    return line.partition(":")[2].strip() or platform.processor() or platform.machine()
+    return mkl.cpuinfo("model name") or platform.processor() or platform.machine()
 
 
 def native_bf16() -> str | None:
@@ -58,9 +45,8 @@ def matmul_kind(device: str = "cpu") -> str:
     isa = torch.backends.cpu.get_cpu_capability()  # the kernels torch picked: AVX512, AVX2, ...
     bf16 = native_bf16()
     kind = f"{isa}+{bf16}" if bf16 else f"{isa} (bf16 emulated)"
-    if mkl.cpu_vendor() == "AuthenticAMD" and mkl.mkl_branch():  # MKL's own kernels, not its generic path
-        kind += f" MKL path {mkl.mkl_branch()}"
-    return kind
+    branch = mkl.mkl_branch() if mkl.cpu_vendor() == "AuthenticAMD" else None
+    return f"{kind} MKL path {branch}" if branch else kind  # MKL's own kernels on an AMD CPU, not its generic path
 
 
 def footing(numerics: int, precision: str, device: str = "cpu", compiled: bool = False) -> str:

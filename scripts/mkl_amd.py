@@ -40,17 +40,10 @@ a, b = torch.randn(1024, 1024), torch.randn(1024, 1024)
 out["sgemm_1024_gflop_per_s"] = round(rate(lambda: a @ b, 2 * 1024**3, 20), 1)
 x, w = torch.randn(4 * seeds, 1024, 64), torch.randn(4 * seeds, 64, 64)
 out["bmm_hidden_gflop_per_s"] = round(rate(lambda: torch.bmm(x, w), 2 * x.numel() * 64, max(20, 200 // seeds)), 1)
-from round_ab import learner
+from round_ab import learner, window
 algo, batches = learner(seeds, threads, overrides)
-for r in range(5):
-    algo.update(batches[r % 3])
-windows = []
-for _ in range(5):
-    start = time.perf_counter()
-    for r in range(10):
-        algo.update(batches[r % 3])
-    windows.append((time.perf_counter() - start) / 10 * 1e3)
-out["round_ms"] = round(sorted(windows)[2], 2)
+window(algo.update, batches, 5)  # Adam's state, the allocator
+out["round_ms"] = round(sorted(window(algo.update, batches, 10) for _ in range(5))[2] * 1e3, 2)
 print(json.dumps(out))
 """
 
