@@ -97,10 +97,17 @@ def use_mkl_kernels() -> str:
             status = "no C compiler" if lib is None else "loaded"
             if lib is not None:
                 ctypes.CDLL(str(lib), mode=ctypes.RTLD_GLOBAL)
+                _state["library"] = lib
         except OSError as e:  # a cache and a temp dir that cannot be written, a library that does not load
             status = f"not built ({e.__class__.__name__}: {e})"
     _state["status"] = status
     return status
+
+
+def library() -> Path | None:
+    """The library `use_mkl_kernels` loaded, or None: what a process of older code needs in LD_PRELOAD to run as
+    this one (scripts/same_digits.py)."""
+    return _state.get("library")
 
 
 @functools.cache

@@ -23,7 +23,8 @@ from lf_torchrl.provenance import matmul_kind
 g = torch.Generator().manual_seed(0)
 a, b = torch.randn(4, 300, 200, generator=g), torch.randn(4, 200, 100, generator=g)
 err = ((a @ b).double() - a.double() @ b.double()).abs().max().item()
-print(json.dumps({"branch": mkl.mkl_branch(), "kind": matmul_kind(), "status": mkl.use_mkl_kernels(), "err": err}))
+status, lib = mkl.use_mkl_kernels(), mkl.library() and str(mkl.library())
+print(json.dumps({"branch": mkl.mkl_branch(), "kind": matmul_kind(), "status": status, "err": err, "lib": lib}))
 """
 
 
@@ -61,6 +62,10 @@ def test_mkl_runs_its_own_kernels_on_an_amd_cpu_and_the_footing_names_them() -> 
     assert fast["kind"].endswith(f" MKL path {fast['branch']}")
     assert generic["status"].startswith("kept generic") and generic["branch"] == 0
     assert late["branch"] == 0 and generic["kind"] == late["kind"] == fast["kind"].rsplit(" MKL path", 1)[0]
+    # preloaded, the library gives MKL's own kernels to torch imported first (older code: scripts/same_digits.py)
+    assert Path(fast["lib"]).is_file() and generic["lib"] is None
+    preloaded = probe("torch", LD_PRELOAD=fast["lib"])
+    assert preloaded["branch"] == fast["branch"]
 
 
 def test_mkls_generic_code_on_an_amd_cpu_is_said_in_one_line(tmp_path: Path, monkeypatch, capsys) -> None:
