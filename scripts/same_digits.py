@@ -58,12 +58,12 @@ def seed_dirs(first: Path, seeds: list[int]) -> list[Path]:
     return [first.parent / f"{stem}seed{s}" for s in seeds] if len(seeds) > 1 else [first]
 
 
-def replay(run: Path, seconds: int, generic: bool, threads: int, where: Path) -> Path:
-    """Train the run's config from a worktree of its commit into `where` for `seconds`; the replay's first seed dir."""
-    summary = json.loads((run / "summary.json").read_text())
-    commit = summary["provenance"]["commit"]
+def replay(run: Path, seed: int, seconds: int, generic: bool, threads: int, where: Path) -> Path:
+    """Train the run's config from a worktree of its commit into `where` for `seconds`; the replay's first seed dir.
+    A replay that stops by itself before then (a key the commit does not know, say) ends the script, its error
+    named."""
+    commit = json.loads((run / "summary.json").read_text())["provenance"]["commit"]
     overrides = [o for o in _overrides(run) if not o.startswith(("threads=", "logger=", "resume="))]
-    seed = next(o.split("=", 1)[1] for o in overrides if o.startswith("seed="))
     wt = where / "worktree"
     subprocess.run(["git", "-C", str(REPO), "worktree", "add", "--detach", str(wt), commit], check=True)
     env = dict(os.environ, PYTHONPATH=str(wt))
@@ -74,8 +74,13 @@ def replay(run: Path, seconds: int, generic: bool, threads: int, where: Path) ->
     out = where / f"replay_seed{seed}"
     cmd = [sys.executable, "-m", "lf_torchrl.train", *overrides, f"threads={threads}", "logger=none"]
     cmd.append(f"hydra.run.dir={out}")
+    log = where / "replay.log"
     try:
-        subprocess.run(cmd, cwd=wt, env=env, timeout=seconds, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        with log.open("w") as f:
+            done = subprocess.run(cmd, cwd=wt, env=env, timeout=seconds, stdout=f, stderr=subprocess.STDOUT)
+        lines = [ln.strip() for ln in log.read_text().splitlines() if ln.strip() and "HYDRA_FULL_ERROR" not in ln]
+        last = " | ".join(lines[-3:]) or "(no output)"
+        sys.exit(f"same_digits: the replay at {commit[:7]} stopped by itself (exit {done.returncode}): {last}")
     except subprocess.TimeoutExpired:
         pass  # stopped on purpose: the rows written so far are what is compared
     finally:
@@ -103,15 +108,16 @@ def main() -> None:
         sys.exit(f"same_digits: {args.run / 'summary.json'} is missing: give a run's first seed dir")
     _overrides(args.run)  # before a worktree is made
     summary = json.loads((args.run / "summary.json").read_text())
-    prov, seeds = summary["provenance"], summary["trained_with_seeds"]
+    prov = summary["provenance"]
+    seeds = summary.get("trained_with_seeds") or prov["seeds_trained_together"]  # older summaries: the latter
     with tempfile.TemporaryDirectory() as tmp:
-        first = replay(args.run, args.seconds, args.generic, args.threads, Path(tmp))
+        first = replay(args.run, seeds[0], args.seconds, args.generic, args.threads, Path(tmp))
         per_seed = {
             f"seed{s}": compare(new / "metrics.csv", old / "metrics.csv")
             for s, new, old in zip(seeds, seed_dirs(first, seeds), seed_dirs(args.run, seeds), strict=True)
             if (new / "metrics.csv").is_file()
         }
-    here = footing(prov["numerics"], summary["precision"])  # the commit's numerics: the replay trains its code
+    here = footing(prov["numerics"], prov["precision"])  # the commit's numerics: the replay trains its code
     row = {
         "run": str(args.run.resolve().relative_to(REPO)) if args.run.resolve().is_relative_to(REPO) else str(args.run),
         "commit": prov["commit"][:7],
