@@ -44,6 +44,8 @@ def test_rows_agree_but_for_the_timing_columns_and_the_first_difference_is_named
         "first_difference": {"row": 4, "columns": ["loss_critic"]},
     }
 
+    assert same_digits.compare(tmp_path / "none.csv", old)["first_difference"]["row"] == 1  # a seed not written
+
     first = [row[:] for row in faster]
     first[0][3] = 8.49  # the collection itself differs
     got = same_digits.compare(metrics(tmp_path / "first.csv", first), old)
@@ -55,3 +57,7 @@ def test_a_populations_seed_dirs_are_named_as_lf_train_names_them(tmp_path: Path
     assert same_digits.seed_dirs(first, [0, 1, 2]) == [tmp_path / f"case2_mappo_seed{s}" for s in (0, 1, 2)]
     assert same_digits.seed_dirs(tmp_path / "case2_maddpg_seed10", [10]) == [tmp_path / "case2_maddpg_seed10"]
     assert same_digits.seed_dirs(tmp_path / "x_seed11", [11, 12]) == [tmp_path / "x_seed11", tmp_path / "x_seed12"]
+    assert same_digits.seed_dirs(tmp_path / "replay", [3, 4]) == [
+        tmp_path / "replay" / "seed3",
+        tmp_path / "replay" / "seed4",
+    ]
