@@ -6,7 +6,9 @@ footing). The study scripts run it from the worktree that will train, so it read
 For each algorithm: the footing this checkout trains here (`provenance.footing`: numerics, precision, matmul
 kind) against the footings of the sweep's runs of that algorithm and precision (summary.json -> provenance).
 Exits 2 with one line naming both when they differ, or when the sweep's runs already disagree; an algorithm
-with no runs there yet passes.
+with no runs there yet passes. A footing of the sweep's that differs from this one by its label only passes too:
+where a replay of one of its runs here (scripts/same_digits.py, outputs/footings/same_digits.jsonl) trained the
+same digits as it, from this footing, and none trained other ones.
 """
 
 from __future__ import annotations
@@ -17,6 +19,8 @@ from pathlib import Path
 
 from lf_torchrl.algorithms import ALGORITHMS
 from lf_torchrl.provenance import footing
+
+RECORDS = Path(__file__).resolve().parents[1] / "outputs" / "footings" / "same_digits.jsonl"
 
 
 def held(sweep: Path, algo: str, precision: str) -> dict[str, int]:
@@ -30,12 +34,22 @@ def held(sweep: Path, algo: str, precision: str) -> dict[str, int]:
     return out
 
 
-def refusal(sweep: Path, precision: str, algos: list[str]) -> str | None:
+def same_digits(records: Path, here: str) -> set[str]:
+    """The footings whose runs a replay on `here` trained bit for bit, less any a replay on `here` did not."""
+    lines = records.read_text().splitlines() if records.is_file() else []
+    proven, refuted = set(), set()
+    for row in (json.loads(line) for line in lines if line.strip()):
+        if row.get("footing_here") == here:
+            (proven if row["same_digits"] else refuted).add(row["footing_there"])
+    return proven - refuted
+
+
+def refusal(sweep: Path, precision: str, algos: list[str], records: Path = RECORDS) -> str | None:
     """Why this checkout must not train `algos` into `sweep` (one line), or None."""
     for algo in algos:
         here = footing(ALGORITHMS[algo].numerics, precision)
         there = held(sweep, algo, precision)
-        if there and set(there) != {here}:
+        if there and set(there) - {here} - same_digits(records, here):
             runs = ", ".join(f"{k} ({n} runs)" for k, n in there.items())
             return f"footing_guard: {algo} here trains '{here}'; {sweep}'s {algo} runs: {runs}"
     return None

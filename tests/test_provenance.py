@@ -105,6 +105,21 @@ def test_the_study_scripts_guard_refuses_a_commit_of_another_footing(tmp_path: P
     why = module.refusal(tmp_path, "fp32", ["mappo", "ippo"])
     assert why is not None and "ippo" in why and "n0 fp32 another CPU (1 runs)" in why
 
+    # a replay here that trained the other footing's digits (scripts/same_digits.py) lets its label pass
+    records = tmp_path / "same_digits.jsonl"
+    ippo_here = footing(ALGORITHMS["ippo"].numerics, "fp32")
+
+    def record(there: str, same: bool, here_: str = ippo_here) -> None:
+        with records.open("a") as f:
+            f.write(json.dumps({"footing_there": there, "footing_here": here_, "same_digits": same}) + "\n")
+
+    record("n0 fp32 another CPU", True, here_="n0 fp32 a third CPU")  # a replay on another machine: no say here
+    assert module.refusal(tmp_path, "fp32", ["ippo"], records) is not None
+    record("n0 fp32 another CPU", True)
+    assert module.refusal(tmp_path, "fp32", ["mappo", "ippo"], records) is None
+    record("n0 fp32 another CPU", False)  # and one that did not: the label is refused again
+    assert module.refusal(tmp_path, "fp32", ["ippo"], records) is not None
+
 
 def test_the_one_footing_study_refuses_an_unknown_cell_before_anything_runs(tmp_path: Path) -> None:
     """scripts/one_footing_study.sh takes the cells to run; a name that is no cell is refused in one line naming
