@@ -31,7 +31,7 @@ from pathlib import Path
 SOURCE = "int mkl_serv_intel_cpu_true(void) { return 1; }\n"
 ENV = "LF_TORCHRL_MKL_AMD"  # "generic": leave MKL's vendor check as it is
 
-_state: dict[str, str] = {}  # what use_mkl_kernels did: "loaded", or why not
+_state: dict[str, str | Path] = {}  # what use_mkl_kernels did ("loaded", or why not) and the library it loaded
 
 
 @functools.cache

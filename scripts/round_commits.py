@@ -25,6 +25,8 @@ import tempfile
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
+# round_ab.learner and round_ab.window, written out: a child runs an older commit's package, and round_ab imports
+# tests/reference_round.py, which needs today's models; this needs only `build`, as old as a85ab84.
 CHILD = """
 import lf_torchrl  # noqa: F401  (first, as lf-train imports it)
 import json, statistics, sys, time
