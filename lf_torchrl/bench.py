@@ -4,7 +4,7 @@
     lf-bench env --compile        # also with the torch.compile'd step kernel
     lf-bench train                # update rounds: one seed fp32 vs 10 seeds fp32 / bf16; projected runs and grid
 
-Progress goes to stderr, the JSON to stdout (and to `--out` if given).
+Progress and, at the end, a short table of the figures go to stderr; the JSON to stdout (and to `--out` if given).
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ from lf_torchrl.benchmarks.common import machine
 from lf_torchrl.benchmarks.env import env_benchmark
 from lf_torchrl.benchmarks.off_policy import train_benchmark
 from lf_torchrl.benchmarks.on_policy import on_policy_benchmark
+from lf_torchrl.benchmarks.summary import summary
 from lf_torchrl.cli import user_errors
 from lf_torchrl.provenance import git_state
 
@@ -89,6 +90,7 @@ def main(argv: list[str] | None = None) -> None:
     result["machine"] = machine()
     text = json.dumps(result, indent=2)
     print(text)
+    print(summary(result), file=sys.stderr)
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(text + "\n")

@@ -8,6 +8,7 @@ import sys
 import pytest
 
 from lf_torchrl import bench
+from lf_torchrl.benchmarks.summary import precision_advice, summary
 from runs import TINY
 
 
@@ -42,12 +43,20 @@ def test_lf_bench_train_times_the_off_policy_round_and_prints_json_alone(tmp_pat
         assert case["beside_over_alone"] == pytest.approx(
             case["round_ms_beside_busy"] / case["round_ms_alone"], rel=0.02
         )
+    table = done.stderr[done.stderr.index(summary(printed).splitlines()[0]) :].splitlines()  # the table, last
+    assert table == summary(printed).splitlines()
+    rows = {line.split()[0]: line.split() for line in table[2:5]}
+    for name, case in printed["cases"].items():
+        assert rows[name][1:3] == [f"{case['round_ms']:.1f}", f"{case['round_ms_per_seed']:.1f}"]
+    assert table[-1].startswith("precision: 2 bf16 seeds train")
 
 
 def test_lf_bench_env_compares_the_env_with_mpe2(capsys) -> None:
     argv = ["env", "--num-envs", "1", "4", "--steps", "50", "--windows", "1", "--mpe2-steps", "50", "--threads", "1"]
     bench.main([*argv, "--beside-busy"])
-    printed = json.loads(capsys.readouterr().out)
+    out = capsys.readouterr()
+    printed = json.loads(out.out)
+    assert summary(printed) in out.err and "x that at 4 games" in out.err
     assert printed["machine"]["torch_threads"] == 1
     assert set(printed["env_steps_per_s"]) == {"1", "4"} and all(v > 0 for v in printed["env_steps_per_s"].values())
     assert printed["mpe2_env_steps_per_s"] > 0
@@ -59,3 +68,28 @@ def test_lf_bench_env_compares_the_env_with_mpe2(capsys) -> None:
     assert busy["4"]["beside_over_alone"] == pytest.approx(
         busy["4"]["env_steps_per_s_alone"] / busy["4"]["env_steps_per_s_beside_busy"], rel=0.02, abs=0.0051
     )
+
+
+def _result(fp32_per_seed: float, bf16_per_seed: float, native: str | None) -> dict:
+    """An lf-bench train result of three cases, with the per-seed speeds against one fp32 seed given."""
+    case = lambda seeds, precision, speed: {  # noqa: E731
+        "seeds": seeds, "precision": precision, "round_ms": 10.0 * seeds / speed, "round_ms_per_seed": 10.0 / speed,
+        "per_seed_speedup_vs_1_fp32": speed, "fraction_of_bmm_rate": 0.5, "projected_paper_run_s_per_seed": 300.0,
+        "projected_grid_h": 3.3,
+    }  # fmt: skip
+    cases = {"1_fp32": case(1, "fp32", 1.0), "10_fp32": case(10, "fp32", fp32_per_seed)}
+    cases["10_bf16"] = case(10, "bf16", bf16_per_seed)
+    machine = {"cpu_model": "CPU", "matmul": "AVX512", "native_bf16": native, "torch_threads": 1}
+    return {"benchmark": "train", "cases": cases, "machine": machine, "code": {"commit": "0123456789", "dirty": True}}
+
+
+def test_the_summary_advises_the_precision_from_the_same_run() -> None:
+    native = precision_advice(_result(1.2, 1.8, "AMX"))  # bf16 per seed 1.8 / 1.2 = 1.5x the fp32 population's
+    assert native == "precision: 10 bf16 seeds train 1.50x faster a seed than 10 fp32 seeds (native bf16: AMX): " + (
+        "algo.precision=bf16 pays here"
+    )
+    emulated = precision_advice(_result(1.5, 0.75, None))  # half the fp32 population's speed
+    assert "2.00x slower" in emulated and "bf16 emulated on this CPU" in emulated and "train in fp32 here" in emulated
+    lines = summary(_result(1.2, 1.8, "AMX")).splitlines()
+    assert lines[0] == "CPU (AVX512), 1 thread, torch None, commit 0123456 dirty"
+    assert lines[3].split() == ["10_fp32", "83.3", "8.3", "1.20x", "0.50", "300", "3.30"]

@@ -322,8 +322,9 @@ def test_a_mappo_team_ships_as_a_policy_file_and_evaluates_the_same(tmp_path: Pa
     assert from_run["trained"] != from_run["untrained"]
 
 
-def test_lf_bench_times_the_on_policy_loop(tmp_path: Path) -> None:
+def test_lf_bench_times_the_on_policy_loop(tmp_path: Path, capsys) -> None:
     from lf_torchrl import bench
+    from lf_torchrl.benchmarks.summary import summary
     from runs import TINY_PPO
 
     overrides = [o for o in TINY_PPO if not o.startswith(("logger", "experiment.eval", "experiment.checkpoint"))]
@@ -351,3 +352,6 @@ def test_lf_bench_times_the_on_policy_loop(tmp_path: Path) -> None:
         assert case["update_s"] > 0 and case["fraction_of_bmm_rate"] > 0
         assert case["projected_run_s_per_seed"] == pytest.approx(case["projected_run_s"] / case["seeds"], abs=0.1)
     assert result["machine"]["cpu_model"]
+    table = summary(result).splitlines()  # on stderr, after the JSON: the update's seconds a case
+    assert "\n".join(table) in capsys.readouterr().err and table[1].split()[:3] == ["case", "update", "s"]
+    assert table[2].split()[:2] == ["1_fp32", f"{result['cases']['1_fp32']['update_s']:.3f}"]
