@@ -236,13 +236,23 @@ class ProgressLine:
         self.bar.close()
 
 
+# How much slower ten bf16 seeds trained a seed than ten fp32 seeds where bf16 is emulated, by the kernels torch
+# runs (`lf-bench train --seeds 10`: outputs/bench/train_beside_busy.json alone, train_epyc_69f5bea.json).
+EMULATED_BF16 = {
+    "AVX512": "1.8-1.9x slower a seed than fp32 on a 2-core AVX-512 Xeon without AMX",
+    "AVX2": "13-14x slower a seed than fp32 on a 2-core AVX2 EPYC",
+}
+
+
 def warn_if_bf16_is_emulated(algo_precision: str, device: str) -> None:
-    """One line where bf16 was asked for on a CPU that has no native bf16 matmuls: there it is slower."""
+    """One line where bf16 was asked for on a CPU that has no native bf16 matmuls: there it is slower, by how much
+    `lf-bench train` measured on a CPU with the same vector kernels."""
     if algo_precision == "bf16" and torch.device(device).type == "cpu" and native_bf16() is None:
+        measured = EMULATED_BF16.get(torch.backends.cpu.get_cpu_capability(), "slower than fp32")
         print(
             f"[lf-train] algo.precision=bf16 on a CPU without native bf16 matmuls ({cpu_model()}: no AMX or "
-            "AVX512_BF16): bf16 is emulated here and slower than fp32 (`lf-bench train` measures by how much); "
-            "its digits also differ from a CPU with AMX",
+            f"AVX512_BF16): bf16 is emulated here, ten bf16 seeds measured {measured} (`lf-bench train` measures "
+            "it here); train in fp32 here. Its digits also differ from a CPU with native bf16",
             file=sys.stderr,
         )
 
