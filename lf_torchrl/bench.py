@@ -52,7 +52,10 @@ def main(argv: list[str] | None = None) -> None:
     env.add_argument("--compile", action="store_true", help="also time the torch.compile'd step kernel")
     env.add_argument("--device", default="cpu")
     env.add_argument(
-        "--threads", type=int, default=os.cpu_count() or 1, help="torch intra-op threads (0: as lf-train threads=0)"
+        "--threads",
+        type=int,
+        default=os.cpu_count() or 1,
+        help="torch intra-op threads (0: the free cores, the cap of lf-train threads=0)",
     )
     env.add_argument("--beside-busy", action="store_true", help="also time the env alone and beside one busy process")
     env.add_argument("--out", type=Path, help="also write the JSON here")
@@ -63,7 +66,10 @@ def main(argv: list[str] | None = None) -> None:
     train.add_argument("--windows", type=int, default=7, help="alternating timed windows; the median is reported")
     train.add_argument("--device", default="cpu")
     train.add_argument(
-        "--threads", type=int, default=os.cpu_count() or 1, help="torch intra-op threads (0: as lf-train threads=0)"
+        "--threads",
+        type=int,
+        default=os.cpu_count() or 1,
+        help="torch intra-op threads (0: the free cores, the cap of lf-train threads=0)",
     )
     train.add_argument(
         "--beside-busy",
@@ -76,7 +82,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.device.startswith("cuda") and not torch.cuda.is_available():
         parser.error(f"--device {args.device}: CUDA is not available on this machine")
     if args.threads < 0:
-        parser.error(f"--threads {args.threads}: 0 (the free cores, as lf-train threads=0) or a positive count")
+        parser.error(f"--threads {args.threads}: 0 (the free cores, the cap of lf-train threads=0) or a positive count")
     torch.set_num_threads(args.threads or os.cpu_count() or 1)
     logs_to_stderr()
     if args.what == "env":

@@ -70,7 +70,7 @@ class Config:
     seed: int = 0
     device: str = "cpu"  # any torch device: "cpu", "cuda", "cuda:1"
     compile_env: bool = False  # torch.compile the env's step kernel
-    threads: int = 0  # torch intra-op threads; 0: the cores other processes leave free, re-read each batch
+    threads: int = 0  # torch intra-op threads; 0: the count that trains fastest here, up to the free cores (cores.py)
     resume: str | None = None  # a run dir to continue, or "auto": skip finished runs, resume interrupted ones
 
 

@@ -22,7 +22,7 @@ from lf_torchrl.agents.maddpg import PRECISIONS
 from lf_torchrl.captures import per_seed_capture_stats
 from lf_torchrl.checkpoint import Progress
 from lf_torchrl.config import resolve_defaults, seed_config
-from lf_torchrl.cores import FreeCores
+from lf_torchrl.cores import Threads
 from lf_torchrl.learner import TRAIN_EVAL_SEED, build, check_memory
 from lf_torchrl.logs import MetricsCSV, log_eval_videos, torchrl_logger
 from lf_torchrl.provenance import cpu_model, native_bf16, provenance
@@ -89,7 +89,8 @@ class Experiment:
             print(f"[lf-train] seeds {seeds} in one process{buffers}", file=sys.stderr)
         warn_if_bf16_is_emulated(algo_precision=cfg.algo.precision, device=cfg.device)
         warn_if_mkl_is_generic(device=cfg.device)
-        self.cores = FreeCores() if cfg.threads == 0 else None  # threads: 0 follows the cores others leave free
+        # threads: 0 runs the count that trains fastest here, up to the cores others leave free (lf_torchrl/cores.py)
+        self.cores = Threads() if cfg.threads == 0 else None
         if self.cores is not None:
             time.sleep(0.1)  # a first look at what the other processes use (10 ticks of 10 ms on 2 cores)
             torch.set_num_threads(self.cores.threads())
@@ -138,8 +139,10 @@ class Experiment:
     def episodes(self) -> int:
         return self.progress.frames // self.max_steps
 
-    def follow_free_cores(self) -> None:
-        if self.cores is not None and (n := self.cores.threads()) != torch.get_num_threads():
+    def follow_free_cores(self, spent: float | None = None, kind: int = 0) -> None:
+        """Under `threads: 0`, the thread count for the next batch, from the seconds and kind (updates) of the one
+        just run at the current count."""
+        if self.cores is not None and (n := self.cores.threads(spent, kind)) != torch.get_num_threads():
             torch.set_num_threads(n)
 
     def save(self) -> None:

@@ -77,11 +77,16 @@ def train(
     bar = ProgressLine(xp)
     timers = {"collect": 0.0, "update": 0.0}
     tick = time.perf_counter()
+    last = None  # the last batch's update: seconds and updates (its update and this collection ran at one count)
     with Preemption() as preempted:
         for batches_here, batch in enumerate(xp.collector, start=1):
-            timers["collect"] += time.perf_counter() - tick
-            xp.follow_free_cores()
-            before = xp.episodes
+            collect_s = time.perf_counter() - tick
+            timers["collect"] += collect_s
+            if last is None:
+                xp.follow_free_cores()
+            else:
+                xp.follow_free_cores(spent=last[0] + collect_s, kind=last[1])
+            before, updates = xp.episodes, progress.updates
             progress.frames += xp.frames_per_batch
             progress.batches += 1
 
@@ -92,7 +97,8 @@ def train(
                 xp.save()
                 xp.collector.shutdown()
                 raise LearningError(f"{err} (batch {progress.batches}); checkpointed in {run_dirs[0]}") from None
-            timers["update"] += time.perf_counter() - tick
+            last = (time.perf_counter() - tick, progress.updates - updates)
+            timers["update"] += last[0]
 
             bar.show(xp.record(batch, losses, before), before)
             episodes = xp.episodes

@@ -1,5 +1,6 @@
 """lf-train end to end through hydra.compose: every setting, resume equivalence, determinism, bad input."""
 
+import itertools
 import json
 import subprocess
 import sys
@@ -247,3 +248,36 @@ def test_threads_follow_the_cores_other_processes_leave_free() -> None:
     assert cores.threads() == 2  # a little background (0.2 of a core) takes no core
     real = FreeCores()
     assert 1 <= real.threads() <= real.cores
+
+
+class _Cap:
+    """FreeCores' stand-in: 2 cores, and as many free as `free` says."""
+
+    cores, free = 2, 2
+
+    def threads(self) -> int:
+        return self.free
+
+
+def test_threads_zero_keeps_the_count_that_trains_fastest_and_follows_a_change_of_the_host() -> None:
+    """lf_torchrl/cores.py's Threads on a model host: each batch takes the seconds `cost[n]` at n threads."""
+    from lf_torchrl.cores import Threads
+
+    cap = _Cap()
+    chooser = Threads(free=cap, shortest=2, longest=8)
+    cost = {1: 1.0, 2: 3.0}  # a host that takes half the cycles away: two threads wait for each other
+    counts = [chooser.threads()]  # the first batch: nothing measured yet, every core
+    for _ in range(40):
+        counts.append(chooser.threads(cost[counts[-1]], kind=50))
+    assert counts[:3] == [2, 1, 1]  # each count tried, then the faster kept
+    probes = [i for i, n in enumerate(counts) if i > 0 and n == 2]  # single batches at the slower count
+    assert [b - a for a, b in itertools.pairwise(probes)] == [4, 8, 8, 8, 8]  # each lost: rarer, up to `longest`
+    cost = {1: 1.0, 2: 0.6}  # the host gives the cycles back: two threads are faster now
+    for _ in range(16):
+        counts.append(chooser.threads(cost[counts[-1]], kind=50))
+    assert counts[-16:].index(2) <= 8 and counts[-8:].count(2) >= 6  # seen at the next probe, and kept
+    # another kind of batch (before learning starts: no updates) is measured on its own: 0.2 s at two threads, so
+    # one thread next (untried at this kind), 0.1 s, so one thread kept
+    assert counts[-1] == 2 and chooser.threads(0.2, kind=0) == 1 and chooser.threads(0.1, kind=0) == 1
+    cap.free = 1  # another process takes a core: one thread, whatever was measured
+    assert {chooser.threads(0.1, kind=0) for _ in range(10)} == {1}

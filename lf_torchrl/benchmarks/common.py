@@ -91,7 +91,9 @@ def beside_busy(built: dict, timer: str, windows: int, threads: int) -> dict:
     alternated: per case the median seconds of each, their ratio and the threads of every window."""
     times = alone_and_beside_busy(built, timer, windows, threads)
     out: dict = {
-        "threads": "as lf-train threads=0 (the free cores, read before each window)" if threads == 0 else threads
+        "threads": "the free cores, read before each window (the cap of lf-train threads=0)"
+        if threads == 0
+        else threads
     }
     for name, t in times.items():
         alone, beside = statistics.median(t["alone"]), statistics.median(t["beside"])

@@ -75,7 +75,7 @@ def train_rows(result: dict) -> list[str]:
 def beside_busy_row(busy: dict) -> str:
     """Time beside one busy process over time alone, a case (a round) or a game count (the env)."""
     ratios = ", ".join(f"{name} {c['beside_over_alone']:.2f}x" for name, c in busy.items() if name != "threads")
-    threads = busy["threads"] if isinstance(busy["threads"], int) else "as lf-train threads=0"
+    threads = busy["threads"] if isinstance(busy["threads"], int) else "the free cores"
     return f"beside one busy process (time beside / alone; threads: {threads}): {ratios}"
 
 
