@@ -254,8 +254,8 @@ def warn_if_bf16_is_emulated(algo_precision: str, device: str) -> None:
         measured = EMULATED_BF16.get(torch.backends.cpu.get_cpu_capability(), "slower than fp32")
         print(
             f"[lf-train] algo.precision=bf16 on a CPU without native bf16 matmuls ({cpu_model()}: no AMX or "
-            f"AVX512_BF16): bf16 is emulated here, ten bf16 seeds measured {measured} (`lf-bench train` measures "
-            "it here); train in fp32 here. Its digits also differ from a CPU with native bf16",
+            f"AVX512_BF16): bf16 is emulated here, ten bf16 seeds measured {measured} (`lf-bench train` times "
+            "this machine); train in fp32 here. Its digits also differ from a CPU with native bf16",
             file=sys.stderr,
         )
 
