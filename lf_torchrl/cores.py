@@ -69,8 +69,7 @@ class Threads:
 
     def __init__(self, free: FreeCores | None = None, shortest: int = 8, longest: int = 64) -> None:
         self.free = free or FreeCores()
-        self.candidates = sorted({self.free.cores, *(2**i for i in range(self.free.cores.bit_length()))})
-        self.candidates = [n for n in self.candidates if n <= self.free.cores]
+        self.candidates = sorted({self.free.cores, *(2**i for i in range(self.free.cores.bit_length()))})  # 1, 2, 4..
         self.shortest, self.longest, self.interval = shortest, longest, shortest
         self.seconds: dict[tuple[int, int], deque] = {}  # (kind, count) -> its last batches' seconds
         self.when: dict[tuple[int, int], int] = {}  # (kind, count) -> the batch it last ran

@@ -139,7 +139,7 @@ class Experiment:
     def episodes(self) -> int:
         return self.progress.frames // self.max_steps
 
-    def follow_free_cores(self, spent: float | None = None, kind: int = 0) -> None:
+    def choose_threads(self, spent: float | None = None, kind: int = 0) -> None:
         """Under `threads: 0`, the thread count for the next batch, from the seconds and kind (updates) of the one
         just run at the current count."""
         if self.cores is not None and (n := self.cores.threads(spent, kind)) != torch.get_num_threads():

@@ -83,9 +83,9 @@ def train(
             collect_s = time.perf_counter() - tick
             timers["collect"] += collect_s
             if last is None:
-                xp.follow_free_cores()
+                xp.choose_threads()
             else:
-                xp.follow_free_cores(spent=last[0] + collect_s, kind=last[1])
+                xp.choose_threads(spent=last[0] + collect_s, kind=last[1])
             before, updates = xp.episodes, progress.updates
             progress.frames += xp.frames_per_batch
             progress.batches += 1

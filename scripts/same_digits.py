@@ -28,8 +28,9 @@ import tempfile
 from pathlib import Path
 
 import yaml
+from omegaconf import OmegaConf
 
-from lf_torchrl import mkl
+from lf_torchrl import mkl, train
 from lf_torchrl.provenance import cpu_model, footing
 
 TIMING = {"wall_s", "frames_per_s"}  # the host's, not the training's
@@ -55,14 +56,8 @@ def compare(new: Path, old: Path) -> dict:
 
 
 def seed_dirs(first: Path, seeds: list[int]) -> list[Path]:
-    """The population's seed dirs from its first one, as `lf_torchrl.train.seed_dirs` names them: siblings with the
-    seed swapped (`..._seed0` -> `..._seed1`), or `seed<s>/` inside a dir whose name has no seed."""
-    if len(seeds) == 1:
-        return [first]
-    suffix = f"seed{seeds[0]}"
-    if first.name.endswith(suffix):
-        return [first.parent / f"{first.name[: -len(suffix)]}seed{s}" for s in seeds]
-    return [first / f"seed{s}" for s in seeds]
+    """The population's seed dirs from its first one, as lf-train names them (`lf_torchrl.train.seed_dirs`)."""
+    return train.seed_dirs(first, OmegaConf.create({"seed": seeds[0], "experiment": {"seeds": len(seeds)}}))
 
 
 def overrides(run: Path) -> list[str]:

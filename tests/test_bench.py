@@ -57,6 +57,8 @@ def test_lf_bench_env_compares_the_env_with_mpe2(capsys) -> None:
     out = capsys.readouterr()
     printed = json.loads(out.out)
     assert summary(printed) in out.err and "x that at 4 games" in out.err
+    row = next(ln.split() for ln in out.err.splitlines() if ln.startswith("4 "))  # 4 games: its env-steps/s
+    assert row == ["4", f"{printed['env_steps_per_s']['4']:,}"]
     assert printed["machine"]["torch_threads"] == 1
     assert set(printed["env_steps_per_s"]) == {"1", "4"} and all(v > 0 for v in printed["env_steps_per_s"].values())
     assert printed["mpe2_env_steps_per_s"] > 0

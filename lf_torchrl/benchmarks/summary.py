@@ -31,45 +31,29 @@ def table(head: list[str], rows: list[list[str]]) -> list[str]:
     return ["  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() for r in [head, *rows]]
 
 
+# (header, key, format) of a case's row: the on-policy benchmark times an update, the off-policy one a round
+ON_POLICY = [
+    ("update s", "update_s", "{:.3f}"),
+    ("frames/s", "loop_frames_per_s", "{:,.0f}"),
+    ("a seed vs 1 fp32", "per_seed_speedup_vs_1_fp32", "{:.2f}x"),
+    ("share of bmm rate", "fraction_of_bmm_rate", "{:.2f}"),
+    ("projected run s a seed", "projected_run_s_per_seed", "{:,.0f}"),
+]
+OFF_POLICY = [
+    ("ms a round", "round_ms", "{:.1f}"),
+    ("ms a seed", "round_ms_per_seed", "{:.1f}"),
+    ("a seed vs 1 fp32", "per_seed_speedup_vs_1_fp32", "{:.2f}x"),
+    ("share of bmm rate", "fraction_of_bmm_rate", "{:.2f}"),
+    ("paper run s a seed", "projected_paper_run_s_per_seed", "{:,.0f}"),
+    ("grid h", "projected_grid_h", "{:.2f}"),
+]
+
+
 def train_rows(result: dict) -> list[str]:
     cases = result["cases"]
-    on_policy = "update_s" in next(iter(cases.values()))
-    if on_policy:
-        head = ["case", "update s", "frames/s", "a seed vs 1 fp32", "share of bmm rate", "projected run s a seed"]
-        rows = [
-            [
-                name,
-                f"{c['update_s']:.3f}",
-                f"{c['loop_frames_per_s']:,.0f}",
-                f"{c['per_seed_speedup_vs_1_fp32']:.2f}x",
-                f"{c['fraction_of_bmm_rate']:.2f}",
-                f"{c['projected_run_s_per_seed']:,.0f}",
-            ]
-            for name, c in cases.items()
-        ]
-    else:
-        head = [
-            "case",
-            "ms a round",
-            "ms a seed",
-            "a seed vs 1 fp32",
-            "share of bmm rate",
-            "paper run s a seed",
-            "grid h",
-        ]
-        rows = [
-            [
-                name,
-                f"{c['round_ms']:.1f}",
-                f"{c['round_ms_per_seed']:.1f}",
-                f"{c['per_seed_speedup_vs_1_fp32']:.2f}x",
-                f"{c['fraction_of_bmm_rate']:.2f}",
-                f"{c['projected_paper_run_s_per_seed']:,.0f}",
-                f"{c['projected_grid_h']:.2f}",
-            ]
-            for name, c in cases.items()
-        ]
-    return table(head, rows)
+    columns = ON_POLICY if "update_s" in next(iter(cases.values())) else OFF_POLICY
+    rows = [[name, *(fmt.format(c[key]) for _, key, fmt in columns)] for name, c in cases.items()]
+    return table(["case", *(head for head, _, _ in columns)], rows)
 
 
 def beside_busy_row(busy: dict) -> str:
