@@ -21,6 +21,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
+ORDER = ["case2", "case1", "case3", "noncom"]  # the settings, in the pilot's order
+PAPER_STEPS = 2_250_000  # MADDPG's budget: 45,000 episodes of 50 steps
 COLORS = {"mappo": "tab:blue", "ippo": "tab:orange", "maddpg": "tab:green"}
 
 
@@ -29,11 +31,14 @@ def curve(run_dir: Path) -> dict | None:
     metrics, summary = run_dir / "metrics.csv", run_dir / "summary.json"
     if not metrics.is_file():
         return None
-    rows = [r for r in csv.DictReader(metrics.open()) if r.get("eval_captures_per_episode")]
+    every = list(csv.DictReader(metrics.open()))
+    rows = [r for r in every if r.get("eval_captures_per_episode")]
     if not rows:
         return None
     last = rows[-1]  # frames_per_s counts every seed's frames: it tells how many trained together
     seeds = round(float(last["frames_per_s"]) * float(last["wall_s"]) / int(last["frames"]))
+    first = next(r for r in every if int(r["updates"]) > 0)  # the env-steps/s once updates began
+    rate = (int(every[-1]["frames"]) - int(first["frames"])) / (float(every[-1]["wall_s"]) - float(first["wall_s"]))
     return {
         "run": str(run_dir),
         "seeds_together": seeds,
@@ -42,6 +47,10 @@ def curve(run_dir: Path) -> dict | None:
         "captures_per_episode": [float(r["eval_captures_per_episode"]) for r in rows],
         "leader_captures_per_episode": [float(r["eval_leader_captures_per_episode"]) for r in rows],
         "finished": summary.is_file(),
+        "env_steps_per_s_per_seed_once_updating": rate,
+        # the paper's 2.25 M env-steps a seed at this run's pace: the time to its first update, the rest at `rate`
+        "projected_2_25M_wall_s_per_seed": (float(first["wall_s"]) + (PAPER_STEPS - int(first["frames"])) / rate)
+        / seeds,
     }
 
 
@@ -58,7 +67,7 @@ def main(pilot: Path, grid: Path) -> None:
             c = curve(grid / f"{reward}_maddpg_seed{seed}")
             if c is not None:
                 committed.setdefault(reward, []).append(c)
-    rewards = sorted(data, key=lambda r: ("case2", "case1").index(r) if r in ("case2", "case1") else 9)
+    rewards = sorted(data, key=ORDER.index)
     fig, axes = plt.subplots(len(rewards), 2, figsize=(11, 3.6 * len(rewards)), squeeze=False)
     for row, reward in zip(axes, rewards, strict=True):
         for algo, curves in sorted(data[reward].items()):
@@ -86,29 +95,37 @@ def last(curves: list[dict], key: str, digits: int) -> str:
 
 
 def table(data: dict, committed: dict) -> str:
-    """Per setting and algorithm: the last greedy evaluation, the leader's part, and when (env-steps, wall time
-    per seed) each seed first reached the committed MADDPG grid's final captures (its seeds 0-1, 2.25 M)."""
+    """Per setting and algorithm: the last greedy evaluation, the leader's part, when (env-steps, wall time per seed)
+    each seed first reached the committed MADDPG grid's final captures (its seeds 0-1, 2.25 M), and that time over
+    MADDPG's own per-seed time for its 2.25 M env-steps at the pace of the pilot's MADDPG run of the setting."""
     lines = [
         "| setting | algorithm | seeds | env-steps a seed | greedy captures / episode (per seed) | leader's "
-        "| first at MADDPG's final: env-steps, wall s a seed |",
-        "| --- | --- | --- | --- | --- | --- | --- |",
+        "| first at MADDPG's final: env-steps, wall s a seed | of MADDPG's per-seed time |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
-    for reward in sorted(data, key=lambda r: ("case2", "case1").index(r) if r in ("case2", "case1") else 9):
+    for reward in sorted(data, key=ORDER.index):
         target = sum(c["captures_per_episode"][-1] for c in committed.get(reward, [])) / max(len(committed[reward]), 1)
         lines.append(
             f"| {reward} | maddpg, committed grid | {len(committed[reward])} | 2,250,000 | "
             f"{last(committed[reward], 'captures_per_episode', 1)} | "
-            f"{last(committed[reward], 'leader_captures_per_episode', 2)} | - |"
+            f"{last(committed[reward], 'leader_captures_per_episode', 2)} | - | - |"
         )
+        maddpg = data[reward].get("maddpg", [])
+        paper_s = maddpg[0]["projected_2_25M_wall_s_per_seed"] if maddpg else None
         for algo, curves in sorted(data[reward].items()):
-            reached = []
+            reached, shares = [], []
             for c in curves:
                 hit = next((i for i, v in enumerate(c["captures_per_episode"]) if v >= target), None)
                 reached.append("never" if hit is None else f"{c['env_steps'][hit]:,}, {c['wall_s_per_seed'][hit]:.0f}")
+                if algo == "maddpg":
+                    shares.append(f"2.25 M projected: {paper_s:,.0f} s a seed")
+                elif hit is not None and paper_s:
+                    shares.append(f"{c['wall_s_per_seed'][hit] / paper_s:.2f}")
             lines.append(
                 f"| {reward} | {algo} | {len(curves)} | {curves[0]['env_steps'][-1]:,} | "
                 f"{last(curves, 'captures_per_episode', 1)} | "
-                f"{last(curves, 'leader_captures_per_episode', 2)} | {'; '.join(reached)} |"
+                f"{last(curves, 'leader_captures_per_episode', 2)} | {'; '.join(reached)} | "
+                f"{'; '.join(shares) or '-'} |"
             )
     return "\n".join(lines) + "\n"
 
