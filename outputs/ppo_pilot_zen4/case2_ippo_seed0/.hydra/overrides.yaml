@@ -1,0 +1,12 @@
+- algo=ippo
+- reward=case2
+- seed=0
+- experiment.seeds=2
+- experiment.episodes=20000
+- experiment.num_envs=200
+- experiment.eval_every_episodes=1000
+- experiment.eval_games=200
+- experiment.checkpoint_every_episodes=5000
+- logger=none
+- threads=1
+- resume=auto

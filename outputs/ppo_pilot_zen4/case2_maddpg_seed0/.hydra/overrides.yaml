@@ -1,0 +1,11 @@
+- algo=maddpg
+- reward=case2
+- seed=0
+- experiment.episodes=10000
+- experiment.num_envs=100
+- experiment.eval_every_episodes=1000
+- experiment.eval_games=200
+- experiment.checkpoint_every_episodes=5000
+- logger=none
+- threads=1
+- resume=auto
