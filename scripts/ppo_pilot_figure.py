@@ -37,8 +37,9 @@ def curve(run_dir: Path) -> dict | None:
         return None
     last = rows[-1]  # frames_per_s counts every seed's frames: it tells how many trained together
     seeds = round(float(last["frames_per_s"]) * float(last["wall_s"]) / int(last["frames"]))
-    first = next(r for r in every if int(r["updates"]) > 0)  # the env-steps/s once updates began
-    rate = (int(every[-1]["frames"]) - int(first["frames"])) / (float(every[-1]["wall_s"]) - float(first["wall_s"]))
+    first = next((r for r in every if int(r["updates"]) > 0), every[-1])  # the env-steps/s once updates began
+    span = float(every[-1]["wall_s"]) - float(first["wall_s"])
+    rate = (int(every[-1]["frames"]) - int(first["frames"])) / span if span > 0 else None  # None: too early to tell
     return {
         "run": str(run_dir),
         "seeds_together": seeds,
@@ -50,7 +51,9 @@ def curve(run_dir: Path) -> dict | None:
         "env_steps_per_s_per_seed_once_updating": rate,
         # the paper's 2.25 M env-steps a seed at this run's pace: the time to its first update, the rest at `rate`
         "projected_2_25M_wall_s_per_seed": (float(first["wall_s"]) + (PAPER_STEPS - int(first["frames"])) / rate)
-        / seeds,
+        / seeds
+        if rate
+        else None,
     }
 
 
@@ -118,7 +121,7 @@ def table(data: dict, committed: dict) -> str:
                 hit = next((i for i, v in enumerate(c["captures_per_episode"]) if v >= target), None)
                 reached.append("never" if hit is None else f"{c['env_steps'][hit]:,}, {c['wall_s_per_seed'][hit]:.0f}")
                 if algo == "maddpg":
-                    shares.append(f"2.25 M projected: {paper_s:,.0f} s a seed")
+                    shares.append(f"2.25 M projected: {paper_s:,.0f} s a seed" if paper_s else "too early to project")
                 elif hit is not None and paper_s:
                     shares.append(f"{c['wall_s_per_seed'][hit] / paper_s:.2f}")
             lines.append(

@@ -52,3 +52,16 @@ def test_the_table_gives_each_ppo_seed_its_time_to_maddpgs_final_over_maddpgs_pr
     assert maddpg["env_steps_per_s_per_seed_once_updating"] == 1000.0
     assert data["pilot"]["case2"]["mappo"][0]["seeds_together"] == 2
     assert (out / "fig_pilot.png").stat().st_size > 0
+
+
+def test_a_maddpg_run_before_its_first_update_is_drawn_but_not_projected(tmp_path: Path) -> None:
+    grid, out = tmp_path / "grid", tmp_path / "pilot"
+    run_dir(grid / "case1_maddpg_seed0", 1, [(2_250_000, 200, 1000.0, 50.0)])
+    run_dir(out / "case1_maddpg_seed0", 1, [(25_000, 0, 5.0, 0.5), (50_000, 0, 10.0, 0.6)])  # still collecting
+    run_dir(out / "case1_mappo_seed0", 1, [(100_000, 10, 100.0, 60.0)])
+
+    pilot.main(out, grid)
+
+    rows = {line.split(" | ")[1]: line for line in (out / "pilot.md").read_text().splitlines() if "| case1 |" in line}
+    assert rows["maddpg"].endswith("| never | too early to project |")
+    assert rows["mappo"].endswith("| 100,000, 100 | - |")
