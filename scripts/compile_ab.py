@@ -69,7 +69,7 @@ def ppo_case(cfg) -> dict:
 
     from lf_torchrl.agents.models import JointLayout
     from lf_torchrl.benchmarks.common import bmm_timer
-    from lf_torchrl.benchmarks.on_policy import ppo_shapes, step_flops
+    from lf_torchrl.benchmarks.on_policy import ppo_shapes, update_flops
 
     parts = build(cfg)
     M, exp, algo = len(parts.seeds), cfg.experiment, cfg.algo
@@ -98,7 +98,7 @@ def ppo_case(cfg) -> dict:
         "window": window,
         "unit": "s an update",
         "scale": 1.0,
-        "flops": step_flops(layout, algo, rows) * algo.epochs * algo.minibatches * M,
+        "flops": update_flops(layout, algo, rows) * M,
         "bmm": bmm_timer(ppo_shapes(layout, algo, rows, M), dtype, cfg.device, reps=5),
     }
 

@@ -3,14 +3,13 @@
 
     python scripts/update_matmuls.py [--seeds 1 10] [--precision fp32] [--windows 3] [--out FILE.jsonl]
 
-Each window runs one whole update (GAE, 10 epochs x 4 minibatches) of `lf-bench train algo=mappo`'s case (200
-games x 50 steps a seed, one thread) with every `bmm` / `baddbmm` timed as it runs (a TorchDispatchMode: one
-clock read around each, ~650 an update), then `lf-bench`'s bmm timer at the update's shapes. A line a window:
-the update's seconds, the matmuls' part of them, their GFLOP/s (the FLOPs they did, output padding and GAE's
-value passes included), the bmm rate, and the share `lf-bench` reports (its counted FLOPs over the update's time
-over the bmm rate). The dispatch mode adds a few microseconds to every op, so the update runs a little slower
-here than in `lf-bench`; the matmuls' own times are what it is for.
-"""
+Each window runs one whole update (GAE, 10 epochs x 4 minibatches) of `lf-bench train algo=mappo`'s case (200 games
+x 50 steps a seed, one thread; lf_torchrl/benchmarks/on_policy.py builds it) with every `bmm` / `baddbmm` timed as
+it runs (a TorchDispatchMode: one clock read around each, ~650 an update), then `lf-bench`'s bmm timer at the
+update's shapes. A line a window: the update's seconds, the matmuls' part of them, their GFLOP/s (the FLOPs they
+did, output padding and GAE's value passes included), the bmm rate, and the share `lf-bench` reports (its counted
+FLOPs over the update's time over the bmm rate). The dispatch mode adds a few microseconds to every op, so the
+update runs a little slower here than in `lf-bench`; the matmuls' own times are what it is for."""
 
 from __future__ import annotations
 
@@ -59,10 +58,8 @@ def main() -> None:
     p.add_argument("--out", help="append the lines here (JSONL) as well")
     args = p.parse_args()
     torch.set_num_threads(1)
-    timer = on_policy.bmm_timer
     for S in args.seeds:
-        on_policy.bmm_timer = lambda *a, **k: lambda: 0.0  # the case's own update() times the update alone
-        case = on_policy._on_policy_case(
+        case = on_policy._on_policy_case(  # collects one batch and runs one update on it (the warm-up)
             [
                 "algo=mappo",
                 f"experiment.seeds={S}",
@@ -72,18 +69,15 @@ def main() -> None:
             ],
             argparse.Namespace(device="cpu", batches=1),
         )
-        on_policy.bmm_timer = timer
-        cfg = case["cfg"]
-        rows = case["frames"] // cfg.algo.minibatches
-        dtype = torch.bfloat16 if args.precision == "bf16" else torch.float32
-        limit = timer(on_policy.ppo_shapes(layout_of(cfg), cfg.algo, rows, S), dtype, "cpu", reps=5)
-        counted = on_policy.step_flops(layout_of(cfg), cfg.algo, rows) * cfg.algo.epochs * cfg.algo.minibatches * S
-        case["update"]()  # warm: Adam state, the kept heap
+        cfg, algorithm, batch = case["cfg"], case["algorithm"], case["batch"]
+        counted = on_policy.update_flops(layout_of(cfg), cfg.algo, case["frames"] // cfg.algo.minibatches) * S
         for w in range(args.windows):
             clock = MatmulClock()
+            start = time.perf_counter()
             with clock:
-                seconds = case["update"]()
-            rate = limit()
+                algorithm.update(batch)
+            seconds = time.perf_counter() - start
+            rate = case["limit"]()  # lf-bench's bmm timer at the update's shapes, right after it
             line = {
                 "seeds": S,
                 "precision": args.precision,

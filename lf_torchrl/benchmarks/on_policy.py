@@ -60,7 +60,18 @@ def _on_policy_case(cfg_overrides: list[str], args: argparse.Namespace) -> dict:
     update()  # Adam state, allocator, autocast caches
     bmm_rates.clear()
     collect_s = statistics.median(collect[1:])
-    return {"cfg": cfg, "seeds": M, "update": update, "collect_s": collect_s, "frames": frames, "bmm": bmm_rates}
+    return {
+        "cfg": cfg,
+        "seeds": M,
+        "update": update,
+        "collect_s": collect_s,
+        "frames": frames,
+        "bmm": bmm_rates,
+        # the parts `update` times, for a script that times inside them (scripts/update_matmuls.py)
+        "algorithm": parts.algorithm,
+        "batch": batch,
+        "limit": limit,
+    }
 
 
 def ppo_shapes(layout: JointLayout, cfg, rows: int, n_seeds: int) -> list[tuple[int, ...]]:
@@ -82,6 +93,12 @@ def step_flops(layout: JointLayout, cfg, rows: int) -> int:
     return sum((2 if i % layers == 0 else 3) * 2 * b * m * k * n for i, (b, m, k, n) in enumerate(shapes))
 
 
+def update_flops(layout: JointLayout, cfg, rows: int) -> int:
+    """Matmul FLOPs of one seed's whole update (`cfg.epochs` x `cfg.minibatches` gradient steps on `rows` frames);
+    GAE's value passes left out."""
+    return step_flops(layout, cfg, rows) * cfg.epochs * cfg.minibatches
+
+
 def on_policy_benchmark(args: argparse.Namespace) -> dict:
     """MAPPO / IPPO: the whole loop's frames/s (collect, GAE, epochs) and the update's GFLOP/s against the bmm
     rate at its shapes, one seed in fp32 against S seeds in fp32 and bf16, in alternating windows of one run."""
@@ -92,14 +109,14 @@ def on_policy_benchmark(args: argparse.Namespace) -> dict:
     layout = layout_of(cfg)
     frames, algo = built["1_fp32"]["frames"], cfg.algo
     rows = frames // algo.minibatches
-    update_flops = step_flops(layout, algo, rows) * algo.epochs * algo.minibatches  # GAE's value passes left out
+    flops = update_flops(layout, algo, rows)
     total_frames = cfg.experiment.episodes * cfg.env.max_steps
     result: dict = {
         "benchmark": "train",
         "what": f"{algo.name}: one collected batch ({cfg.experiment.num_envs} games x {cfg.experiment.steps_per_batch} "
         f"steps a seed) and the whole update on it ({algo.epochs} epochs x {algo.minibatches} minibatches of {rows} "
         f"frames), one seed in fp32 and {S} seeds in fp32 and bf16, timed in alternating windows in one run",
-        "update_gflop_per_seed": round(update_flops / 1e9, 3),
+        "update_gflop_per_seed": round(flops / 1e9, 3),
         "cases": {},
     }
     base = None
@@ -108,7 +125,7 @@ def on_policy_benchmark(args: argparse.Namespace) -> dict:
         limit = statistics.median(case["bmm"])  # timed right after each of its update windows
         loop_fps = frames * seeds / (case["collect_s"] + t)  # every seed's frames
         base = base or loop_fps
-        gflops = update_flops * seeds / t / 1e9
+        gflops = flops * seeds / t / 1e9
         run_s = total_frames * seeds / loop_fps  # the process, all its seeds
         result["cases"][name] = {
             "seeds": seeds,
