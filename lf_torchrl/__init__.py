@@ -1,8 +1,8 @@
-"""lf-torchrl: the Leader-Follower predator-prey study of Tanda et al. (2019) on TorchRL."""
+"""lf-torchrl: the Leader-Follower predator-prey study of Tanda et al. (2019) on TorchRL.
 
-from lf_torchrl.mkl import use_mkl_kernels
-
-use_mkl_kernels()  # on an AMD CPU, MKL's own fp32 kernels: only before torch loads (lf_torchrl/mkl.py)
+Importing the package defines things and does nothing else; the `lf-*` commands tune their own process
+(`lf_torchrl.runtime`).
+"""
 
 __all__ = ["COMMANDS", "LeaderFollowerEnv"]
 

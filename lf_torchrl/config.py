@@ -17,6 +17,7 @@ from omegaconf import MISSING, DictConfig, OmegaConf
 from lf_torchrl.algorithms import ALGORITHMS
 from lf_torchrl.env.config import CONF_DIR, CurriculumConfig, EnvConfig, RewardConfig
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
+from lf_torchrl.runtime import RuntimeConfig
 
 
 @dataclass
@@ -48,7 +49,7 @@ class LoggerConfig:
 
 @dataclass
 class ReadingConfig:
-    """Which reading of what the paper leaves open (SPEC §8) the run's keys follow: `conf/reading/`."""
+    """Which reading of what the paper leaves open (docs/spec.md#readings) the run's keys follow: `conf/reading/`."""
 
     name: str = "paper"
 
@@ -70,7 +71,8 @@ class Config:
     seed: int = 0
     device: str = "cpu"  # any torch device: "cpu", "cuda", "cuda:1"
     compile_env: bool = False  # torch.compile the env's step kernel
-    threads: int = 0  # torch intra-op threads; 0: the count that trains fastest here, up to the free cores (cores.py)
+    threads: Any = "auto"  # torch intra-op threads: auto (this process's cores, fixed), a count, or follow (threads.py)
+    runtime: RuntimeConfig = field(default_factory=RuntimeConfig)  # the command line's process tuning (runtime/)
     resume: str | None = None  # a run dir to continue, or "auto": skip finished runs, resume interrupted ones
 
 
@@ -88,8 +90,8 @@ def register_configs() -> None:
     resolvers = {
         # Run dirs of a reading other than the paper's sit in a folder named for it: <reading>/<run>.
         "reading_dir": lambda name: "" if name == "paper" else f"{name}/",
-        # conf/hydra/launcher/slurm.yaml: CPUs = threads (0, torch's default, asks for 2); GB for the buffers.
-        "slurm_cpus": lambda threads: int(threads) if int(threads) > 0 else 2,
+        # conf/hydra/launcher/slurm.yaml: CPUs = threads (auto or follow ask for 2); GB for the buffers.
+        "slurm_cpus": lambda threads: int(threads) if str(threads).isdigit() and int(threads) > 0 else 2,
         "slurm_mem_gb": lambda seeds, size: 2 + math.ceil(0.913 * int(seeds) * int(size) / 1e6),  # 0.85 GiB / 1e6
         "user_groups": user_groups,  # lf-train --help (conf/config.yaml: hydra.help.template)
     }

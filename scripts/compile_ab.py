@@ -17,7 +17,9 @@ breaks the graph. `--global-rng` draws from torch's global generator instead, so
 
 from __future__ import annotations
 
-import lf_torchrl  # noqa: F401  (before torch: on an AMD CPU, MKL's own kernels as in lf-train; lf_torchrl/mkl.py)
+from lf_torchrl.runtime import prepare_process
+
+prepare_process([], "compile_ab")  # before torch, as the lf-* commands: on an AMD CPU, MKL's own kernels
 
 # isort: split
 import argparse
@@ -29,7 +31,7 @@ import torch
 from hydra import compose, initialize_config_dir
 
 from lf_torchrl.config import CONF_DIR, register_configs, resolve_defaults
-from lf_torchrl.learner import build
+from lf_torchrl.training.build import build
 
 
 def config(algo: str, seeds: int, threads: int, overrides: list[str]):
@@ -67,9 +69,9 @@ def ppo_case(cfg) -> dict:
     update on it (s: GAE, then epochs x minibatches gradient steps)."""
     from torchrl.collectors import Collector
 
-    from lf_torchrl.agents.models import JointLayout
-    from lf_torchrl.benchmarks.common import bmm_timer
-    from lf_torchrl.benchmarks.on_policy import ppo_shapes, update_flops
+    from lf_torchrl.algorithms.networks import JointLayout
+    from lf_torchrl.bench.common import bmm_timer
+    from lf_torchrl.bench.on_policy import ppo_shapes, update_flops
 
     parts = build(cfg)
     M, exp, algo = len(parts.seeds), cfg.experiment, cfg.algo
@@ -105,7 +107,7 @@ def ppo_case(cfg) -> dict:
 
 def global_rng() -> None:
     """Per-seed draws from torch's global generator: no graph break at each draw (timing only)."""
-    from lf_torchrl.agents import models
+    from lf_torchrl.algorithms import networks as models
 
     models.draw = lambda sample, shape, generators, like: sample(shape, device=like.device, dtype=like.dtype)
 

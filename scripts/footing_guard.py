@@ -18,7 +18,11 @@ import sys
 from pathlib import Path
 
 from lf_torchrl.algorithms import ALGORITHMS
-from lf_torchrl.provenance import footing
+
+try:  # the training worktree's layout: the packaged one, or a commit from before it
+    from lf_torchrl.training.provenance import footing
+except ImportError:
+    from lf_torchrl.provenance import footing
 
 RECORDS = Path(__file__).resolve().parents[1] / "outputs" / "footings" / "same_digits.jsonl"
 

@@ -38,7 +38,7 @@ cat "$OUT/versions.txt"
 
 step parity 150 python3 -m pytest -q -n0 -p no:cacheprovider tests/test_devices.py
 DEVICE=${DEVICE:-cuda}
-BENCH=(python3 -m lf_torchrl.bench train --device "$DEVICE" --windows 3 --threads 1)
+BENCH=(python3 -m lf_torchrl.cli bench train --device "$DEVICE" --windows 3 --threads 1)
 step "train_${DEVICE}_10" 110 "${BENCH[@]}" --seeds 10 --out "$OUT/train_${DEVICE}_10.json"
 step "train_${DEVICE}_40" 110 "${BENCH[@]}" --seeds 40 --out "$OUT/train_${DEVICE}_40.json"
 step "train_mappo_${DEVICE}_10" 90 "${BENCH[@]}" --seeds 10 --out "$OUT/train_mappo_${DEVICE}_10.json" \

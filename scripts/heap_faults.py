@@ -1,5 +1,5 @@
 """Minor page faults and milliseconds a MADDPG update round with glibc's defaults against the kept heap
-(`lf_torchrl/allocator.py`), each in a process of its own, on the paper config's learner.
+(`lf_torchrl/runtime/allocator.py`), each in a process of its own, on the paper config's learner.
 
     python scripts/heap_faults.py [--seeds 10] [--rounds 20]
 """
@@ -18,10 +18,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 
 def measure(heap: str, seeds: int, rounds: int) -> dict:
-    import lf_torchrl.learner
+    import lf_torchrl.training.build
 
     if heap == "default":
-        lf_torchrl.learner.keep_freed_memory = lambda: False  # build() would set the kept heap
+        lf_torchrl.training.build.keep_freed_memory = lambda: False  # build() would set the kept heap
     from round_ab import learner
 
     algo, batches = learner(seeds, 1, [])

@@ -23,10 +23,10 @@ import torch
 
 def one(kind: str, seeds: int, stored: int, threads: int) -> dict:
     """Fill `seeds` buffers with `stored` random rows each, then time draws (ms for 10 x 1,024 a seed)."""
-    from lf_torchrl import replay
-    from lf_torchrl.allocator import keep_freed_memory
     from lf_torchrl.config import make_env
-    from lf_torchrl.learner import transitions
+    from lf_torchrl.runtime.allocator import keep_freed_memory
+    from lf_torchrl.training import replay
+    from lf_torchrl.training.build import transitions
 
     sys.path.insert(0, "tests")
     from runs import tiny_cfg

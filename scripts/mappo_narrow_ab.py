@@ -8,7 +8,9 @@ Prints one JSON line a population size: each way's seconds per update and their 
 
 from __future__ import annotations
 
-import lf_torchrl  # noqa: F401  (before torch: on an AMD CPU, MKL's own kernels as in lf-train; lf_torchrl/mkl.py)
+from lf_torchrl.runtime import prepare_process
+
+prepare_process([], "mappo_narrow_ab")  # before torch, as the lf-* commands: on an AMD CPU, MKL's own kernels
 
 # isort: split
 import argparse
@@ -17,8 +19,8 @@ import statistics
 
 import torch
 
-import lf_torchrl.agents.models as models
-from lf_torchrl.benchmarks.on_policy import _on_policy_case
+import lf_torchrl.algorithms.networks as models
+from lf_torchrl.bench.on_policy import _on_policy_case
 
 PROTOCOL = ["algo=mappo", "experiment.num_envs=200", "experiment.episodes=20000"]  # README's lf-bench command
 

@@ -1,4 +1,4 @@
-"""MKL's own kernels against its generic code on an AMD CPU (lf_torchrl/mkl.py, issue 25), processes alternated:
+"""MKL's own kernels against its generic code on an AMD CPU (lf_torchrl/runtime/mkl.py, issue 25), processes alternated:
 a 1024^3 sgemm, the bmm of MADDPG's hidden layers, and MADDPG's update round (paper config, one seed and ten), each
 in a new process with and without `LF_TORCHRL_MKL_AMD=generic` (MKL picks its kernels when torch loads).
 
@@ -24,7 +24,7 @@ CHILD = """
 import lf_torchrl
 import json, sys, time, torch
 sys.path[:0] = [{scripts!r}, {tests!r}]
-from lf_torchrl import mkl
+from lf_torchrl.runtime import mkl
 threads, seeds, overrides = {threads}, {seeds}, {overrides!r}
 torch.set_num_threads(threads)
 
@@ -66,7 +66,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("overrides", nargs="*")
     args = parser.parse_args()
-    from lf_torchrl.benchmarks.common import machine
+    from lf_torchrl.bench.common import machine
 
     for seeds in args.seeds:
         got = {"mkl": [], "generic": []}

@@ -9,7 +9,9 @@ Prints one JSON line a shape: microseconds a call, plain and padded, and their r
 
 from __future__ import annotations
 
-import lf_torchrl  # noqa: F401  (before torch: on an AMD CPU, MKL's own kernels as in lf-train; lf_torchrl/mkl.py)
+from lf_torchrl.runtime import prepare_process
+
+prepare_process([], "narrow_matmul")  # before torch, as the lf-* commands: on an AMD CPU, MKL's own kernels
 
 # isort: split
 import argparse
@@ -20,8 +22,8 @@ import time
 import torch
 import torch.nn.functional as F
 
-from lf_torchrl.agents.models import NARROW, dot_output
-from lf_torchrl.benchmarks.common import machine
+from lf_torchrl.algorithms.networks import NARROW, dot_output
+from lf_torchrl.bench.common import machine
 
 # (what, slots, rows, hidden, out): a seed's 4 actors and 4 critics (MADDPG, batch 1,024), its 4 actors and 2
 # value slots (MAPPO, minibatches of 2,500 frames)

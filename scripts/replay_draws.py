@@ -20,8 +20,8 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 from lf_torchrl.config import make_env
-from lf_torchrl.learner import transitions
-from lf_torchrl.replay import make_buffers, sample_updates
+from lf_torchrl.training.build import transitions
+from lf_torchrl.training.replay import make_buffers, sample_updates
 from runs import tiny_cfg
 
 

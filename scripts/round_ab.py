@@ -8,7 +8,9 @@ Prints one JSON line a population size: each round's median ms and the old/new r
 
 from __future__ import annotations
 
-import lf_torchrl  # noqa: F401  (before torch: on an AMD CPU, MKL's own kernels as in lf-train; lf_torchrl/mkl.py)
+from lf_torchrl.runtime import prepare_process
+
+prepare_process([], "round_ab")  # before torch, as the lf-* commands: on an AMD CPU, MKL's own kernels
 
 # isort: split
 import argparse
@@ -25,7 +27,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 import reference_round
 
 from lf_torchrl.config import CONF_DIR, register_configs, resolve_defaults
-from lf_torchrl.learner import build
+from lf_torchrl.training.build import build
 
 
 def learner(seeds: int, threads: int, overrides: list[str]):

@@ -28,12 +28,14 @@ REPO = Path(__file__).resolve().parents[1]
 # round_ab.learner and round_ab.window, written out: a child runs an older commit's package, and round_ab imports
 # tests/reference_round.py, which needs today's models; this needs only `build`, as old as a85ab84.
 CHILD = """
-import lf_torchrl  # noqa: F401  (first, as lf-train imports it)
+from lf_torchrl.runtime import prepare_process
+
+prepare_process([], "round_commits")  # before torch, as the lf-* commands: on an AMD CPU, MKL's own kernels
 import json, statistics, sys, time
 import torch
 from hydra import compose, initialize_config_dir
 from lf_torchrl.config import CONF_DIR, register_configs, resolve_defaults
-from lf_torchrl.learner import build
+from lf_torchrl.training.build import build
 seeds, precision, windows, rounds = int(sys.argv[1]), sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
 torch.set_num_threads(1)
 register_configs()

@@ -7,7 +7,8 @@ same digits, so that one study column could grow on either (issue 22: one footin
 
 <run dir> is the population's first seed (`outputs/sensitivity/paper/case2_mappo_seed0`). The replay runs for
 --seconds at --threads (default: the run's own `threads=`, else 1), then stops. On an AMD CPU the commit may predate
-`lf_torchrl/mkl.py`: MKL's own kernels are then preloaded (LD_PRELOAD) as today's package loads them, or not with
+`lf_torchrl/runtime/mkl.py`: MKL's own kernels are then preloaded (LD_PRELOAD) as today's commands load them, or
+not with
 --generic (MKL's generic code). Prints one JSON line, also appended to --out (outputs/footings/same_digits.jsonl):
 the run, its footing and this machine's, how many rows of each seed matched, and the first row and columns that
 did not.
@@ -15,7 +16,9 @@ did not.
 
 from __future__ import annotations
 
-import lf_torchrl  # noqa: F401  (before torch: on an AMD CPU, MKL's own kernels, as the replay will have them)
+from lf_torchrl.runtime import prepare_process
+
+prepare_process([], "same_digits")  # before torch, as the lf-* commands: on an AMD CPU, MKL's own kernels
 
 # isort: split
 import argparse
@@ -30,8 +33,9 @@ from pathlib import Path
 import yaml
 from omegaconf import OmegaConf
 
-from lf_torchrl import mkl, train
-from lf_torchrl.provenance import cpu_model, footing
+from lf_torchrl.runtime import mkl
+from lf_torchrl.training import loop as train
+from lf_torchrl.training.provenance import cpu_model, footing
 
 TIMING = {"wall_s", "frames_per_s"}  # the host's, not the training's
 REPO = Path(__file__).resolve().parents[1]
@@ -56,7 +60,7 @@ def compare(new: Path, old: Path) -> dict:
 
 
 def seed_dirs(first: Path, seeds: list[int]) -> list[Path]:
-    """The population's seed dirs from its first one, as lf-train names them (`lf_torchrl.train.seed_dirs`)."""
+    """The population's seed dirs from its first one, as lf-train names them (`lf_torchrl.training.loop.seed_dirs`)."""
     return train.seed_dirs(first, OmegaConf.create({"seed": seeds[0], "experiment": {"seeds": len(seeds)}}))
 
 

@@ -4,7 +4,7 @@
     python scripts/update_matmuls.py [--seeds 1 10] [--precision fp32] [--windows 3] [--out FILE.jsonl]
 
 Each window runs one whole update (GAE, 10 epochs x 4 minibatches) of `lf-bench train algo=mappo`'s case (200 games
-x 50 steps a seed, one thread; lf_torchrl/benchmarks/on_policy.py builds it) with every `bmm` / `baddbmm` timed as
+x 50 steps a seed, one thread; lf_torchrl/bench/on_policy.py builds it) with every `bmm` / `baddbmm` timed as
 it runs (a TorchDispatchMode: one clock read around each, ~650 an update), then `lf-bench`'s bmm timer at the
 update's shapes. A line a window: the update's seconds, the matmuls' part of them, their GFLOP/s (the FLOPs they
 did, output padding and GAE's value passes included), the bmm rate, and the share `lf-bench` reports (its counted
@@ -13,7 +13,9 @@ update runs a little slower here than in `lf-bench`; the matmuls' own times are 
 
 from __future__ import annotations
 
-import lf_torchrl  # noqa: F401  (before torch: on an AMD CPU, MKL's own kernels as in lf-train; lf_torchrl/mkl.py)
+from lf_torchrl.runtime import prepare_process
+
+prepare_process([], "update_matmuls")  # before torch, as the lf-* commands: on an AMD CPU, MKL's own kernels
 
 # isort: split
 import argparse
@@ -24,9 +26,9 @@ import time
 import torch
 from torch.utils._python_dispatch import TorchDispatchMode
 
-from lf_torchrl.benchmarks import on_policy
-from lf_torchrl.benchmarks.common import layout_of
-from lf_torchrl.provenance import cpu_model, matmul_kind
+from lf_torchrl.bench import on_policy
+from lf_torchrl.bench.common import layout_of
+from lf_torchrl.training.provenance import cpu_model, matmul_kind
 
 MATMULS = (torch.ops.aten.bmm.default, torch.ops.aten.baddbmm.default)
 

@@ -12,8 +12,8 @@ from pathlib import Path
 
 from scipy import stats
 
-from lf_torchrl.readings import welch_diff
-from lf_torchrl.results import load_runs, per_setting
+from lf_torchrl.reporting.readings import welch_diff
+from lf_torchrl.reporting.results import load_runs, per_setting
 
 
 def cell(sweep: Path, reward: str, algo: str) -> dict:

@@ -23,9 +23,11 @@ def pytest_configure(config) -> None:
         os.environ[var] = str(home / sub)
     for var in [v for v in os.environ if v.startswith(LEAKY_PREFIXES)]:
         del os.environ[var]
-    # The package before torch, as the lf-* commands import it: on an AMD CPU that is what lets MKL run its own
-    # kernels (lf_torchrl/mkl.py), so the tests train on the matmuls the commands they start do.
-    import lf_torchrl  # noqa: F401
+    # The commands' process tuning before torch loads (importing the package does none): on an AMD CPU MKL's own
+    # kernels (lf_torchrl/runtime/mkl.py), so the tests train on the matmuls the commands they start do.
+    from lf_torchrl.runtime import prepare_process
+
+    prepare_process([], "pytest")
 
 
 def pytest_unconfigure(config) -> None:
@@ -38,7 +40,7 @@ def pytest_unconfigure(config) -> None:
 def trained_run(request, tmp_path_factory) -> Path:
     """A finished tiny run (tests/runs.py), one per test module; a module's TRAINED_OVERRIDES train another
     setting."""
-    from lf_torchrl.train import run
+    from lf_torchrl.training.loop import run
     from runs import tiny_cfg
 
     run_dir = tmp_path_factory.mktemp("run")

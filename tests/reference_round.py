@@ -12,8 +12,8 @@ import torch.nn.functional as F
 from tensordict import TensorDict, TensorDictBase
 from torchrl.objectives import SoftUpdate
 
-from lf_torchrl.agents.maddpg import MADDPGLoss
-from lf_torchrl.agents.models import FORCE, N_COMMANDS, JointLayout, gumbel_straight_through, joint_action
+from lf_torchrl.algorithms.maddpg_loss import MADDPGLoss
+from lf_torchrl.algorithms.networks import FORCE, N_COMMANDS, JointLayout, gumbel_straight_through, joint_action
 
 
 def padded_obs(td: TensorDictBase, layout: JointLayout, n_seeds: int = 1) -> torch.Tensor:

@@ -27,7 +27,7 @@ def tiny_cfg(*overrides: str):
     """The real config, composed through Hydra, with TINY's budget and `overrides` (MADDPG unless `algo=`
     names an on-policy algorithm, which gets TINY_PPO's)."""
     on_policy = any(o in ("algo=mappo", "algo=ippo") for o in overrides)
-    register_configs()  # the schemas the YAML files extend (lf_torchrl.train registers them on import)
+    register_configs()  # the schemas the YAML files extend (lf_torchrl.training.loop registers them on import)
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         return compose(config_name="config", overrides=[*(TINY_PPO if on_policy else TINY), *overrides])
 

@@ -9,7 +9,7 @@ import pytest
 # A round's shape: eight 10 MB activations, half freed, two larger ones, all freed; minor faults a round.
 ROUNDS = """
 import resource, sys, torch
-from lf_torchrl.allocator import keep_freed_memory
+from lf_torchrl.runtime.allocator import keep_freed_memory
 if sys.argv[1] == "keep":
     assert keep_freed_memory()
 def round_():

@@ -7,8 +7,9 @@ import pytest
 import torch
 from tensordict.nn import TensorDictModuleBase
 
-from lf_torchrl.agents.models import Actors, JointLayout, Policy
-from lf_torchrl.analyze import (
+from lf_torchrl.algorithms.networks import Actors, JointLayout, Policy
+from lf_torchrl.env.leader_follower import LeaderFollowerEnv
+from lf_torchrl.evaluation.analysis import (
     CommandIntervention,
     captures_per_episode,
     direction_bin,
@@ -18,7 +19,6 @@ from lf_torchrl.analyze import (
     rollout,
     speaker_listener,
 )
-from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 
 
 class ScriptedLeader(TensorDictModuleBase):

@@ -7,8 +7,8 @@ import sys
 
 import pytest
 
-from lf_torchrl import bench
-from lf_torchrl.benchmarks.summary import precision_advice, summary
+from lf_torchrl.bench import command as bench
+from lf_torchrl.bench.summary import precision_advice, summary
 from runs import TINY
 
 
@@ -17,7 +17,7 @@ def test_lf_bench_train_times_the_off_policy_round_and_prints_json_alone(tmp_pat
     out = tmp_path / "train.json"
     argv = ["train", "--seeds", "2", "--windows", "2", "--batches", "1", "--rounds", "2", "--threads", "1"]
     argv.append("--beside-busy")
-    cmd = [sys.executable, "-m", "lf_torchrl.bench", *argv, "--out", str(out), *overrides]
+    cmd = [sys.executable, "-m", "lf_torchrl.cli", "bench", *argv, "--out", str(out), *overrides]
     done = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     printed = json.loads(done.stdout)  # stdout is the JSON and nothing else (TorchRL's log lines go to stderr)

@@ -6,7 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from lf_torchrl import analyze, bench, report
+from lf_torchrl.bench import command as bench
+from lf_torchrl.evaluation import analysis as analyze
+from lf_torchrl.reporting import report
 
 
 def _one_line(err: str, tool: str, message: str) -> None:
@@ -36,7 +38,7 @@ def test_lf_train_user_errors(tmp_path: Path, args: list[str], message: str, mon
 
         if torch.cuda.is_available():
             pytest.skip("this machine has CUDA: the refusal is for machines without it")
-    from lf_torchrl.train import cli
+    from lf_torchrl.cli.train_app import cli
 
     monkeypatch.chdir(tmp_path)
     monkeypatch.setattr(sys, "argv", ["lf-train", "experiment=smoke", f"hydra.run.dir={tmp_path}/run", *args])
@@ -50,7 +52,15 @@ def test_lf_train_user_errors(tmp_path: Path, args: list[str], message: str, mon
 
 
 def test_lf_train_exits_2_on_a_user_error(tmp_path: Path) -> None:
-    cmd = [sys.executable, "-m", "lf_torchrl.train", "experiment=smoke", f"hydra.run.dir={tmp_path}/run", "seed=abc"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "lf_torchrl.cli",
+        "train",
+        "experiment=smoke",
+        f"hydra.run.dir={tmp_path}/run",
+        "seed=abc",
+    ]
     out = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert out.returncode == 2
     _one_line(out.stderr, "lf-train", "Error merging override seed=abc")
@@ -88,7 +98,11 @@ def test_a_refused_job_does_not_end_the_sweep(tmp_path: Path) -> None:
     args = ["-m", *TINY, "experiment.episodes=8", "reading=prose_case3", "reward=case1,case3"]
     args.append(f"hydra.sweep.dir={sweep}")
     out = subprocess.run(
-        [sys.executable, "-m", "lf_torchrl.train", *args], cwd=tmp_path, capture_output=True, text=True, timeout=300
+        [sys.executable, "-m", "lf_torchrl.cli", "train", *args],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert out.returncode == 2
     assert "lf-train: error: job " in out.stderr and "reading=prose_case3 reads reward=case3 only" in out.stderr
@@ -98,6 +112,6 @@ def test_a_refused_job_does_not_end_the_sweep(tmp_path: Path) -> None:
 
 def test_lf_report_starts_without_torch() -> None:
     """lf-report reads JSON and draws figures: importing it must not pull in torch (seconds before a typo is told)."""
-    code = "import sys, lf_torchrl.report; assert 'torch' not in sys.modules, 'torch imported'"
+    code = "import sys, lf_torchrl.reporting.report; assert 'torch' not in sys.modules, 'torch imported'"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr[-1000:]

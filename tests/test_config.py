@@ -25,7 +25,8 @@ def test_defaults_are_the_spec() -> None:
 
 
 # Paper Table III, as printed: leader (self, for a follower's capture), follower (self, for the leader's, for
-# another follower's). Case 3's "other follower" cell reads 4 (the prose says 2: SPEC §4, reading=prose_case3).
+# another follower's). Case 3's "other follower" cell reads 4 (the prose says 2: docs/spec.md#captures-and-rewards,
+# reading=prose_case3).
 TABLE_III = {
     "case1": (5, 5, 5, 5, 5),
     "case2": (3, 4, 4, 0, 2),
@@ -78,7 +79,7 @@ def test_bad_value_fails_when_the_env_is_built() -> None:
         make_env(cfg)
 
 
-READINGS = {  # SPEC §8: each reading's keys (view radius, respawn, case 3's other-follower cell)
+READINGS = {  # docs/spec.md#readings: each reading's keys (view radius, respawn, case 3's other-follower cell)
     "paper": (0.5, False, 4.0),
     "respawn": (0.5, True, 4.0),
     "narrow_view": (0.25, False, 4.0),
@@ -120,7 +121,7 @@ def test_help_offers_the_groups_a_user_picks_and_not_the_schemas() -> None:
     import sys
 
     out = subprocess.run(
-        [sys.executable, "-m", "lf_torchrl.train", "--help"], capture_output=True, text=True, timeout=300
+        [sys.executable, "-m", "lf_torchrl.cli", "train", "--help"], capture_output=True, text=True, timeout=300
     )
     assert out.returncode == 0, out.stderr
     groups = out.stdout.split("== Configuration groups ==")[1].split("== Config ==")[0]

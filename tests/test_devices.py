@@ -5,10 +5,10 @@ from pathlib import Path
 import pytest
 import torch
 
-from lf_torchrl import checkpoint
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
-from lf_torchrl.evaluate import evaluate_run
-from lf_torchrl.train import run
+from lf_torchrl.evaluation.evaluate import evaluate_run
+from lf_torchrl.training import checkpoint
+from lf_torchrl.training.loop import run
 from runs import tiny_cfg
 
 DEVICES = ["cpu"] + (["cuda"] if torch.cuda.is_available() else [])

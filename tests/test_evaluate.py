@@ -7,9 +7,9 @@ import pytest
 import torch
 from tensordict.nn import TensorDictModuleBase
 
-from lf_torchrl.captures import capture_stats
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
-from lf_torchrl.evaluate import evaluate_run, finished_runs, main
+from lf_torchrl.evaluation.captures import capture_stats
+from lf_torchrl.evaluation.evaluate import evaluate_run, finished_runs, main
 from scenes import STILL, zero_actions
 
 
@@ -105,8 +105,8 @@ def test_video_of_greedy_episodes(trained_run: Path) -> None:
     from PIL import Image
 
     from lf_torchrl.env.leader_follower import COMMANDS
-    from lf_torchrl.evaluate import load_trained
-    from lf_torchrl.video import write_gif
+    from lf_torchrl.evaluation.evaluate import load_trained
+    from lf_torchrl.evaluation.video import write_gif
 
     main([f"run={trained_run}", "video=2", "beside_random=1"])
     with Image.open(trained_run / "episodes.gif") as gif:
@@ -124,8 +124,8 @@ def test_video_of_greedy_episodes(trained_run: Path) -> None:
 def test_per_seed_videos_are_each_seeds_own_games(trained_run: Path) -> None:
     """The in-training video of each seed of a two-seed env: its first games, one after another, frame
     for frame those of the same games played alone."""
-    from lf_torchrl.evaluate import load_trained
-    from lf_torchrl.video import per_seed_videos, play
+    from lf_torchrl.evaluation.evaluate import load_trained
+    from lf_torchrl.evaluation.video import per_seed_videos, play
 
     cfg, _, team = load_trained(trained_run)
     two = LeaderFollowerEnv(cfg.env, cfg.reward, 0, num_envs=3, seed=[5, 5])

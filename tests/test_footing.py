@@ -2,7 +2,9 @@
 until it bumps its algorithm's `numerics` (`Algorithm.numerics`) and records them again
 (`python tests/test_footing.py --record`)."""
 
-import lf_torchrl  # noqa: F401  (before torch, as under pytest: on an AMD CPU, MKL's own kernels; lf_torchrl/mkl.py)
+from lf_torchrl.runtime import prepare_process
+
+prepare_process([], "test_footing")  # before torch, as the lf-* commands: on an AMD CPU, MKL's own kernels
 
 # isort: split
 import csv
@@ -17,11 +19,11 @@ import pytest
 import torch
 from hydra import compose, initialize_config_dir
 
-from lf_torchrl import checkpoint
 from lf_torchrl.algorithms import ALGORITHMS
 from lf_torchrl.config import CONF_DIR
-from lf_torchrl.provenance import matmul_kind
-from lf_torchrl.train import run
+from lf_torchrl.training import checkpoint
+from lf_torchrl.training.loop import run
+from lf_torchrl.training.provenance import matmul_kind
 from runs import TINY, TINY_PPO
 
 DIGITS = Path(__file__).with_name("footing_digits.json")

@@ -3,6 +3,7 @@
 import os
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import tempfile
@@ -12,15 +13,15 @@ from pathlib import Path
 import pytest
 import torch
 
-from lf_torchrl import checkpoint
-from lf_torchrl.train import run
+from lf_torchrl.training import checkpoint
+from lf_torchrl.training.loop import run
 from runs import TINY, tiny_cfg
 
 LONG = ["experiment.episodes=200"]  # 100 batches: time to be interrupted
 
 
 def _start(run_dir: Path, cwd: Path) -> subprocess.Popen:
-    cmd = [sys.executable, "-m", "lf_torchrl.train", *TINY, *LONG, "threads=1", f"hydra.run.dir={run_dir}"]
+    cmd = [sys.executable, "-m", "lf_torchrl.cli", "train", *TINY, *LONG, "threads=1", f"hydra.run.dir={run_dir}"]
     return subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
 
 
@@ -84,7 +85,7 @@ def test_submitit_local_sweep_and_its_rerun(tmp_path: Path) -> None:
     sweep = tmp_path / "sweep"
     args = ["-m", *TINY, "experiment.episodes=8", "hydra/launcher=submitit_local", "hydra.launcher.timeout_min=10"]
     args += ["threads=1", "seed=0,1", "resume=auto", f"hydra.sweep.dir={sweep}"]
-    cmd = [sys.executable, "-m", "lf_torchrl.train", *args]
+    cmd = [sys.executable, "-m", "lf_torchrl.cli", "train", *args]
     first = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert first.returncode == 0, first.stderr[-2000:]
     summaries = sorted(sweep.glob("*/summary.json"))
@@ -115,6 +116,39 @@ def test_slurm_preset_sizes_the_job_from_the_run() -> None:
     assert default.hydra.launcher.cpus_per_task == 2 and default.hydra.launcher.mem_gb == 3
 
 
+RAY_HEAD = ["--num-cpus=2", "--include-dashboard=false"]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_for_ray(ray: Path, address: str, env: dict, head: subprocess.Popen) -> None:
+    """Until the cluster at `address` answers (`ray status`), or fail with its head's error."""
+    deadline = time.monotonic() + 180
+    while time.monotonic() < deadline:
+        assert head.poll() is None, head.stderr.read().decode()[-2000:]
+        if subprocess.run([str(ray), "status", f"--address={address}"], env=env, capture_output=True).returncode == 0:
+            return
+        time.sleep(2)
+    raise AssertionError(f"no Ray cluster at {address} after 180 s")
+
+
+def stop_group(head: subprocess.Popen) -> None:
+    """SIGTERM to the head's process group (it stops its cluster's processes), SIGKILL if it lingers."""
+    for sig, wait in ((signal.SIGTERM, 60), (signal.SIGKILL, 30)):
+        try:
+            os.killpg(head.pid, sig)
+            head.wait(timeout=wait)
+            return
+        except ProcessLookupError:
+            return
+        except subprocess.TimeoutExpired:
+            continue
+
+
 def test_ray_launcher_on_a_local_cluster(tmp_path: Path) -> None:
     """A Ray head with 2 CPUs started here, the sweep's two runs sent to it, the cluster stopped after.
 
@@ -127,23 +161,32 @@ def test_ray_launcher_on_a_local_cluster(tmp_path: Path) -> None:
     env = {**os.environ, "RAY_TMPDIR": short}
     token = subprocess.run([str(ray), "get-auth-token", "--generate"], env=env, capture_output=True, timeout=120)
     assert token.returncode == 0 and (Path.home() / ".ray" / "auth_token").is_file(), token.stderr[-2000:]
-    start = subprocess.run(
-        [str(ray), "start", "--head", "--node-ip-address=127.0.0.1", "--num-cpus=2", "--include-dashboard=false"],
+    port = free_port()
+    # --block keeps `ray start` in the foreground with the cluster's processes in its own process group, so the
+    # test stops that group and only it (`ray stop` would stop every Ray process of the user on this machine).
+    head = subprocess.Popen(
+        [str(ray), "start", "--head", "--block", "--node-ip-address=127.0.0.1", f"--port={port}", *RAY_HEAD],
         env=env,
-        capture_output=True,
-        text=True,
-        timeout=180,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
     )
-    assert start.returncode == 0, start.stderr[-2000:]
     try:
+        wait_for_ray(ray, f"127.0.0.1:{port}", env, head)
         sweep = tmp_path / "sweep"
-        args = ["-m", *TINY, "experiment.episodes=8", "hydra/launcher=ray", "+hydra.launcher.ray.init.address=auto"]
+        args = [
+            "-m",
+            *TINY,
+            "experiment.episodes=8",
+            "hydra/launcher=ray",
+            f"+hydra.launcher.ray.init.address=127.0.0.1:{port}",
+        ]
         # hydra-ray-launcher 1.2.2 sets object_store_memory unless given, and ray 2.61 refuses it for a cluster
         # that is already running: None is ray.init's own default.
         args.append("+hydra.launcher.ray.init.object_store_memory=null")
         args += ["threads=1", "seed=0,1", f"hydra.sweep.dir={sweep}"]
         out = subprocess.run(
-            [sys.executable, "-m", "lf_torchrl.train", *args],
+            [sys.executable, "-m", "lf_torchrl.cli", "train", *args],
             cwd=tmp_path,
             env=env,
             capture_output=True,
@@ -155,6 +198,6 @@ def test_ray_launcher_on_a_local_cluster(tmp_path: Path) -> None:
         assert [p.parent.name for p in summaries] == ["case1_maddpg_seed0", "case1_maddpg_seed1"]
         assert "case1_maddpg_seed1: episode 8/8" in out.stderr  # the workers' progress comes back
     finally:
-        subprocess.run([str(ray), "stop", "--force"], env=env, capture_output=True, timeout=120)
+        stop_group(head)
         shutil.rmtree(short, ignore_errors=True)
         shutil.rmtree(Path.home() / ".ray", ignore_errors=True)

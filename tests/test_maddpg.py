@@ -5,9 +5,17 @@ from unittest import mock
 import pytest
 import torch
 
-from lf_torchrl.agents import models
-from lf_torchrl.agents.maddpg import MADDPGLoss
-from lf_torchrl.agents.models import Actors, AgentEnsemble, Critics, JointLayout, Policy, act, clip_grad_norm_per_agent
+from lf_torchrl.algorithms import networks as models
+from lf_torchrl.algorithms.maddpg_loss import MADDPGLoss
+from lf_torchrl.algorithms.networks import (
+    Actors,
+    AgentEnsemble,
+    Critics,
+    JointLayout,
+    Policy,
+    act,
+    clip_grad_norm_per_agent,
+)
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 
 B = 32
@@ -83,7 +91,7 @@ def test_critic_target_by_hand() -> None:
     """L_Q = mean (Q(o, a) - (r + gamma Q'(o', mu'(o'))))^2, recomputed from the modules directly."""
     _, layout, loss, td = _setup(reward="noncom")  # no command: the target actions are deterministic
     gamma = loss.gamma
-    from lf_torchrl.agents.models import joint_action, joint_obs, padded_obs
+    from lf_torchrl.algorithms.networks import joint_action, joint_obs, padded_obs
 
     with torch.no_grad():
         with loss.target_actor_params.to_module(loss.actor):
@@ -272,7 +280,7 @@ def test_actor_regulariser_by_hand() -> None:
     with_reg = loss(td)["actor_loss_per_agent"].detach()
     loss.actor_reg = 0.0
     without = loss(td)["actor_loss_per_agent"].detach()
-    from lf_torchrl.agents.models import padded_obs
+    from lf_torchrl.algorithms.networks import padded_obs
 
     with torch.no_grad(), loss.actor_params.to_module(loss.actor):
         raw = loss.actor(padded_obs(td, layout))[..., :2]  # each agent's force pre-activation

@@ -7,10 +7,11 @@ from pathlib import Path
 import pytest
 import torch
 
-from lf_torchrl import analyze, evaluate
-from lf_torchrl.checkpoint import CheckpointError
-from lf_torchrl.learner import build
-from lf_torchrl.policies import load_trained, output_path, read, untrained_team
+from lf_torchrl.evaluation import analysis as analyze
+from lf_torchrl.evaluation import evaluate
+from lf_torchrl.evaluation.policies import load_trained, output_path, read, untrained_team
+from lf_torchrl.training.build import build
+from lf_torchrl.training.checkpoint import CheckpointError
 
 TRAINED_OVERRIDES = ("reward=case2",)  # the conftest trained_run: a case 2 team
 

@@ -5,13 +5,13 @@ from pathlib import Path
 import pytest
 import torch
 
-from lf_torchrl import checkpoint
-from lf_torchrl.agents.maddpg import MADDPGLoss
-from lf_torchrl.agents.models import Actors, Critics, JointLayout, Policy
 from lf_torchrl.algorithms import stacking
+from lf_torchrl.algorithms.maddpg_loss import MADDPGLoss
+from lf_torchrl.algorithms.networks import Actors, Critics, JointLayout, Policy
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
-from lf_torchrl.learner import build
-from lf_torchrl.train import run
+from lf_torchrl.training import checkpoint
+from lf_torchrl.training.build import build
+from lf_torchrl.training.loop import run
 from runs import metric_rows, tiny_cfg
 
 # Float reordering only: a seed's matmuls are the same products summed in another blocking inside a
@@ -193,7 +193,7 @@ def test_resume_auto_across_readings_in_one_sweep(tmp_path: Path) -> None:
         "resume=auto",
         f"hydra.sweep.dir={sweep}",
     ]
-    cmd = [sys.executable, "-m", "lf_torchrl.train", *args]
+    cmd = [sys.executable, "-m", "lf_torchrl.cli", "train", *args]
     first = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert first.returncode == 0, first.stderr[-2000:]
     # Not a terminal: plain progress lines, no bar redrawn with carriage returns.

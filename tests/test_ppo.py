@@ -10,12 +10,12 @@ import torch
 from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from lf_torchrl import checkpoint
 from lf_torchrl.algorithms import LearningError, ppo
-from lf_torchrl.evaluate import evaluate_run
-from lf_torchrl.learner import build
-from lf_torchrl.policies import export
-from lf_torchrl.train import run
+from lf_torchrl.evaluation.evaluate import evaluate_run
+from lf_torchrl.evaluation.policies import export
+from lf_torchrl.training import checkpoint
+from lf_torchrl.training.build import build
+from lf_torchrl.training.loop import run
 from runs import assert_reordered, metric_rows, tiny_cfg
 
 GAMMA, LMBDA = 0.9, 0.8
@@ -131,7 +131,7 @@ def test_every_value_is_its_agents_own_mlp_by_hand(overrides: list[str]) -> None
     """V of agent a of seed m = the ReLU MLP of a's parameter slot of seed m on a's view (the joint observation,
     or its own padded), computed agent by agent with plain matmuls: MAPPO's followers, which share a value
     network and its input, get it from one evaluation."""
-    from lf_torchrl.agents.models import agent_slots, joint_obs, padded_obs
+    from lf_torchrl.algorithms.networks import agent_slots, joint_obs, padded_obs
 
     parts = build(tiny_cfg(*overrides, "experiment.seeds=2"))
     algo, layout = parts.algorithm, parts.algorithm.layout
@@ -269,7 +269,7 @@ def test_a_compiled_loss_trains_as_eager_up_to_reordering_on_its_own_footing_and
     weights after every update of the tiny run), recorded as its own footing (eager's does not change), and a
     stopped compiled run resumes to the straight one's numbers, bit for bit."""
     eager = run(tiny_cfg("algo=mappo", "threads=1"), tmp_path / "eager")
-    compiled = run(tiny_cfg("algo=mappo", "algo.compile=true", "threads=0"), tmp_path / "compiled")  # runs at 1
+    compiled = run(tiny_cfg("algo=mappo", "algo.compile=true", "threads=auto"), tmp_path / "compiled")  # runs at 1
     assert "threads: 1\n" in (tmp_path / "compiled" / "config.yaml").read_text()
     assert eager["provenance"]["compiled"] is False and " compiled " not in eager["provenance"]["footing"]
     assert compiled["provenance"]["compiled"] is True
@@ -323,8 +323,8 @@ def test_a_mappo_team_ships_as_a_policy_file_and_evaluates_the_same(tmp_path: Pa
 
 
 def test_lf_bench_times_the_on_policy_loop(tmp_path: Path, capsys) -> None:
-    from lf_torchrl import bench
-    from lf_torchrl.benchmarks.summary import summary
+    from lf_torchrl.bench import command as bench
+    from lf_torchrl.bench.summary import summary
     from runs import TINY_PPO
 
     overrides = [o for o in TINY_PPO if not o.startswith(("logger", "experiment.eval", "experiment.checkpoint"))]

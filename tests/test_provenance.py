@@ -7,11 +7,11 @@ from pathlib import Path
 
 import torch
 
-from lf_torchrl import checkpoint
 from lf_torchrl.algorithms import ALGORITHMS
-from lf_torchrl.provenance import footing, git_state, matmul_kind, native_bf16
-from lf_torchrl.results import load_runs
-from lf_torchrl.train import run
+from lf_torchrl.reporting.results import load_runs
+from lf_torchrl.training import checkpoint
+from lf_torchrl.training.loop import run
+from lf_torchrl.training.provenance import footing, git_state, matmul_kind, native_bf16
 from runs import tiny_cfg
 
 REPO = Path(__file__).resolve().parent.parent
@@ -74,7 +74,7 @@ def test_a_code_change_makes_the_tree_dirty(tmp_path: Path) -> None:
 
 
 def test_bf16_on_a_cpu_that_emulates_it_is_said_in_one_line(tmp_path: Path, monkeypatch, capsys) -> None:
-    from lf_torchrl import experiment
+    from lf_torchrl.training import experiment
 
     for native, said in ((None, True), ("AMX", False)):
         monkeypatch.setattr(experiment, "native_bf16", lambda native=native: native)

@@ -1,4 +1,4 @@
-"""The replay buffers keep each transition as one float32 row (lf_torchrl/replay.py): a draw holds the same
+"""The replay buffers keep each transition as one float32 row (lf_torchrl/training/replay.py): a draw holds the same
 transitions, bit for bit, as TorchRL's TensorDictReplayBuffer of the same generator, and a checkpoint written
 with the per-key layout loads packed; the rows are advised onto huge pages."""
 
@@ -11,10 +11,10 @@ import torch
 from tensordict import TensorDict
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
-from lf_torchrl.allocator import keep_freed_memory
 from lf_torchrl.config import make_env
-from lf_torchrl.learner import stored_keys, transitions
-from lf_torchrl.replay import DrawBlock, Transitions, extend, make_buffers, packed_state, sample_updates
+from lf_torchrl.runtime.allocator import keep_freed_memory
+from lf_torchrl.training.build import stored_keys, transitions
+from lf_torchrl.training.replay import DrawBlock, Transitions, extend, make_buffers, packed_state, sample_updates
 from runs import tiny_cfg
 
 

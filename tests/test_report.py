@@ -8,8 +8,8 @@ import pytest
 from PIL import Image
 from sweeps import synthetic_run
 
-from lf_torchrl.report import main, report
-from lf_torchrl.results import holm, mean_ci, rank, share_interval, sign_test, welch
+from lf_torchrl.reporting.report import main, report
+from lf_torchrl.reporting.results import holm, mean_ci, rank, share_interval, sign_test, welch
 
 # captures per 100k steps and the leader's share of them, per (setting, seed)
 SWEEP = {

@@ -7,7 +7,7 @@ import pytest
 import reference_round
 import torch
 
-from lf_torchrl.learner import build
+from lf_torchrl.training.build import build
 from runs import tiny_cfg
 
 # Up to numerics 1, on a 2-core AVX-512 Xeon, both rounds made the same bits, fp32 and bf16, every case below,

@@ -9,10 +9,10 @@ import yaml
 from PIL import Image
 from sweeps import synthetic_run
 
-from lf_torchrl.readings import own_tests
-from lf_torchrl.report import main
-from lf_torchrl.results import holm
-from lf_torchrl.sensitivity import sensitivity_report
+from lf_torchrl.reporting.readings import own_tests
+from lf_torchrl.reporting.report import main
+from lf_torchrl.reporting.results import holm
+from lf_torchrl.reporting.sensitivity import sensitivity_report
 
 CASE1_BEATS_NONCOM = 0  # index in report.claims
 CASE1_LEADER_MOSTLY = 3

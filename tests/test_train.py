@@ -10,9 +10,9 @@ import pytest
 import torch
 from hydra import compose, initialize_config_dir
 
-from lf_torchrl import checkpoint
 from lf_torchrl.config import CONF_DIR
-from lf_torchrl.train import run
+from lf_torchrl.training import checkpoint
+from lf_torchrl.training.loop import run
 from runs import TINY, metric_rows, tiny_cfg
 
 
@@ -82,7 +82,7 @@ def test_bad_budget_is_refused_naming_the_keys(tmp_path: Path) -> None:
 
 
 def _lf_train(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    cmd = [sys.executable, "-m", "lf_torchrl.train", *args]
+    cmd = [sys.executable, "-m", "lf_torchrl.cli", "train", *args]
     return subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=600)
 
 
@@ -114,7 +114,7 @@ def test_a_stopped_run_names_the_command_that_finishes_it(tmp_path: Path, mode: 
     from hydra.types import RunMode
     from omegaconf import OmegaConf
 
-    from lf_torchrl.train import finish_command
+    from lf_torchrl.training.loop import finish_command
 
     given = ["reward=case1,case2", "seed=range(10)"] if mode == "sweep" else ["reward=case2", "experiment.seeds=3"]
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
@@ -237,8 +237,8 @@ def test_resume_auto_never_skips_into_another_configs_run(tmp_path: Path) -> Non
 
 
 def test_threads_follow_the_cores_other_processes_leave_free() -> None:
-    """threads: 0 (lf_torchrl/cores.py), from /proc readings of (busy, total, own) ticks on 2 cores."""
-    from lf_torchrl.cores import FreeCores
+    """threads: follow (lf_torchrl/runtime/threads.py), from /proc readings of (busy, total, own) ticks on 2 cores."""
+    from lf_torchrl.runtime.threads import FreeCores
 
     readings = iter([(0, 0, 0), (200, 200, 200), (400, 400, 300), (500, 600, 400), (560, 800, 420)])
     cores = FreeCores(cores=2, read=lambda: next(readings))
@@ -259,9 +259,9 @@ class _Cap:
         return self.free
 
 
-def test_threads_zero_keeps_the_count_that_trains_fastest_and_follows_a_change_of_the_host() -> None:
-    """lf_torchrl/cores.py's Threads on a model host: each batch takes the seconds `cost[n]` at n threads."""
-    from lf_torchrl.cores import Threads
+def test_threads_follow_keeps_the_count_that_trains_fastest_and_follows_a_change_of_the_host() -> None:
+    """lf_torchrl/runtime/threads.py's Threads on a model host: each batch takes the seconds `cost[n]` at n threads."""
+    from lf_torchrl.runtime.threads import Threads
 
     cap = _Cap()
     chooser = Threads(free=cap, shortest=2, longest=8)

@@ -17,9 +17,9 @@ from omegaconf import DictConfig
 from tensordict import TensorDictBase
 from torchrl.objectives import SoftUpdate
 
-from lf_torchrl.agents.maddpg import MADDPGLoss
-from lf_torchrl.agents.models import Actors, Critics, JointLayout, Policy, clip_grad_norm_per_agent
 from lf_torchrl.algorithms.base import Algorithm, Team, register
+from lf_torchrl.algorithms.maddpg_loss import MADDPGLoss
+from lf_torchrl.algorithms.networks import Actors, Critics, JointLayout, Policy, clip_grad_norm_per_agent
 from lf_torchrl.algorithms.stacking import seed_optimizer, seed_slice, stack_optimizers, stack_seeds
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 
@@ -47,7 +47,7 @@ class FusedSoftUpdate(SoftUpdate):
 
 @dataclass
 class MADDPGConfig:
-    """SPEC §5: MADDPG with openai/maddpg's defaults; `algo=iddpg` gives each critic only its own view."""
+    """docs/spec.md#learning: MADDPG with openai/maddpg's defaults; `algo=iddpg` gives each critic only its own view."""
 
     name: str = "maddpg"
     centralised: bool = True  # the critic sees every predator's observation and action

@@ -30,9 +30,18 @@ from torchrl.envs.transforms import DoneTransform
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
-from lf_torchrl.agents.models import JointLayout, clip_grad_norm_per_agent
-from lf_torchrl.agents.ppo import GROUPS, Params, PPOPolicy, Values, action_keys, heads, log_prob_key, log_probs
 from lf_torchrl.algorithms.base import Algorithm, LearningError, Team, register
+from lf_torchrl.algorithms.networks import JointLayout, clip_grad_norm_per_agent
+from lf_torchrl.algorithms.ppo_policy import (
+    GROUPS,
+    Params,
+    PPOPolicy,
+    Values,
+    action_keys,
+    heads,
+    log_prob_key,
+    log_probs,
+)
 from lf_torchrl.algorithms.stacking import seed_optimizer, seed_slice, stack_optimizers, stack_seeds
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 

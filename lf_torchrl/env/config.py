@@ -1,4 +1,4 @@
-"""Typed configuration of the Leader-Follower game (SPEC §1-4): every choice is a key here.
+"""Typed configuration of the Leader-Follower game (docs/spec.md#the-game-4): every choice is a key here.
 
 The dataclasses are Hydra structured-config schemas (registered in `lf_torchrl.config`); the
 values a user picks live in `conf/env/`, `conf/reward/` and `conf/curriculum/` (`reward_case` reads a
@@ -17,7 +17,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-CONF_DIR = Path(__file__).resolve().parents[2] / "conf"  # the config groups' YAML files (Hydra's config dir)
+CONF_DIR = Path(__file__).resolve().parents[1] / "conf"  # the config groups' YAML files (Hydra's config dir)
 INTEGRATORS = ("mpe", "mpe2")
 MAX_FOLLOWERS = 8
 
@@ -51,7 +51,7 @@ class BodyConfig:
 
 @dataclass
 class PreyConfig(BodyConfig):
-    """The scripted prey (SPEC §3): faster than any predator, escapes over nine waypoints."""
+    """The scripted prey (docs/spec.md#the-prey): faster than any predator, escapes over nine waypoints."""
 
     size: float = 0.05
     accel: float = 4.0
@@ -92,7 +92,7 @@ class CaptureConfig:
 
 @dataclass
 class EnvConfig:
-    """The game: bodies, field, observation and command settings (SPEC §1-3)."""
+    """The game: bodies, field, observation and command settings (docs/spec.md#the-game-3)."""
 
     n_followers: int = 3
     max_steps: int = 50  # episodes end by truncation only
@@ -169,10 +169,9 @@ def reward_case(name: str) -> RewardConfig:
     """The reward setting called `name` (case1, case2, case3, noncom: paper Table III), as its
     `conf/reward/<name>.yaml` gives it."""
     path = CONF_DIR / "reward" / f"{name}.yaml"
-    if not path.parent.is_dir():
+    if not path.parent.is_dir():  # the package was installed without its data files
         raise FileNotFoundError(
-            f"{path.parent}: no reward settings there; lf-torchrl reads its config groups from the checkout's "
-            "conf/ (install it with pip install -e . from a clone)"
+            f"{path.parent}: no reward settings there; reinstall lf-torchrl (pip install lf-torchrl)"
         )
     if not path.is_file():
         cases = sorted(p.stem for p in path.parent.glob("*.yaml"))

@@ -1,4 +1,4 @@
-"""The Leader-Follower predator-prey game as a batched TorchRL environment (SPEC §1-4)."""
+"""The Leader-Follower predator-prey game as a batched TorchRL environment (docs/spec.md#the-game-4)."""
 
 from __future__ import annotations
 

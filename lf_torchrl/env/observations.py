@@ -1,5 +1,5 @@
-"""What each agent observes (SPEC §2), as named parts of a flat state: one gather, or one 0/+1/-1
-matmul, per group and step, then packed into the env's nested TensorDict. `LeaderFollowerEnv`
+"""What each agent observes (docs/spec.md#observations-and-actions), as named parts of a flat state: one gather,
+or one 0/+1/-1 matmul, per group and step, then packed into the env's nested TensorDict. `LeaderFollowerEnv`
 holds one `Observations` and documents the keys.
 
 The state rows [rows, B] of a step are, in order: positions x, y and velocities x, y of every entity

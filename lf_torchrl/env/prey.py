@@ -1,4 +1,4 @@
-"""The scripted prey (SPEC §3): escape over nine waypoints, or seek predators under the curriculum.
+"""The scripted prey (docs/spec.md#the-prey): escape over nine waypoints, or seek predators under the curriculum.
 
 Layout as in `physics`: prey [2, B], predators [2, P, B], points [2, K].
 """

@@ -1,4 +1,4 @@
-"""Rewards of paper eq. 8-11 for a reward case of Table III (SPEC §4)."""
+"""Rewards of paper eq. 8-11 for a reward case of Table III (docs/spec.md#captures-and-rewards)."""
 
 from __future__ import annotations
 

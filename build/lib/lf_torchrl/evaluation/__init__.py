@@ -1,0 +1,1 @@
+"""What a trained team does: greedy play and captures, policy files, the channel analysis, videos."""

@@ -1,0 +1,282 @@
+"""`lf-analyze run=<dir> | sweep=<dir>`: does the channel carry information, what do commands mean,
+do the predators confine the prey, and who plays which role. Numbers, written to `analysis.json`.
+
+1. Interventions: the greedy policy with the leader's command kept, always "free", uniformly random,
+   or another game's (shuffled within the batch), each with the command's push kept and removed
+   (`comm_force` 0); the capture change against the unmodified policy.
+2. Meaning: command frequencies; each follower's mean force given the command it hears; plug-in
+   mutual information (bits) between the heard command and the follower's binned force direction
+   (listener), and between the prey's bearing from the leader and the command sent (speaker), each
+   beside the same estimate with the commands shuffled, which is what zero looks like.
+3. Confinement: per episode, the prey's occupied area (cells of a grid) and convex-hull area under
+   trained vs random predators, and the prey's mean distance to the point it flees toward.
+4. Roles: per predator, mean distance to the prey and share of captures; per follower, the share of
+   steps it sees the prey.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+
+from lf_torchrl.cli.errors import parse_args, set_threads, user_errors
+from lf_torchrl.env import prey as prey_rules
+from lf_torchrl.env.leader_follower import N_COMMANDS, LeaderFollowerEnv
+from lf_torchrl.evaluation.captures import RandomPolicy, captured, greedy_rollout
+from lf_torchrl.evaluation.evaluate import EVAL_SEED, finished_runs
+from lf_torchrl.evaluation.policies import load_trained, output_path
+
+INTERVENTIONS = ("kept", "free", "random", "shuffled")
+GRID_CELLS = 26  # the occupancy grid over [-1.3, 1.3]^2: cells of 0.1 x 0.1
+DIRECTION_BINS = 8  # force / bearing directions, in 45 degree sectors
+
+
+class CommandIntervention(TensorDictModuleBase):
+    """Wraps a policy and replaces the leader's command: kept, free, random, or another game's."""
+
+    def __init__(self, policy: TensorDictModuleBase, mode: str, generator: torch.Generator) -> None:
+        super().__init__()
+        if mode not in INTERVENTIONS:
+            raise ValueError(f"intervention={mode!r} is not one of {INTERVENTIONS}")
+        self.policy, self.mode, self.generator = policy, mode, generator
+        self.in_keys, self.out_keys = policy.in_keys, policy.out_keys
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        td = self.policy(td)
+        if self.mode == "kept" or ("leader", "command") not in td.keys(True):
+            return td
+        command = td.get(("leader", "command"))  # [B, 1, 7]
+        B = command.shape[0]
+        if self.mode == "free":
+            ids = torch.zeros(B, dtype=torch.long, device=command.device)
+        elif self.mode == "random":
+            ids = torch.randint(N_COMMANDS, (B,), generator=self.generator, device=command.device)
+        else:
+            ids = command.argmax(-1)[:, 0][torch.randperm(B, generator=self.generator, device=command.device)]
+        td.set(("leader", "command"), torch.nn.functional.one_hot(ids, N_COMMANDS).to(command.dtype).view(B, 1, -1))
+        return td
+
+
+@dataclass
+class Rollout:
+    """Greedy episodes of every game, step by step. B games, T steps, n followers."""
+
+    leader: torch.Tensor  # [T, B, 2] positions before each step
+    followers: torch.Tensor  # [T, B, n, 2]
+    prey: torch.Tensor  # [T, B, 2]
+    sent: torch.Tensor | None  # [T, B] command id the leader sends at t (None: non-COM)
+    heard: torch.Tensor | None  # [T, B] command id the followers observe at t
+    force: torch.Tensor  # [T, B, n, 2] followers' actions
+    caught: torch.Tensor  # [T, B, 1 + n] captures after each step (leader, followers)
+    sees: torch.Tensor  # [T, B, n] followers see the prey after each step
+
+
+def rollout(policy: TensorDictModuleBase, env: LeaderFollowerEnv, seed: int) -> Rollout:
+    """One greedy episode of every game from a fixed seed (`captures.greedy_rollout`), every step kept."""
+    td = greedy_rollout(policy, env, seed).transpose(0, 1).contiguous()  # [T, B]: time first
+    cmd_slice = env.observation_layout("followers").get("command")
+    heard = None if cmd_slice is None else td["followers", "observation"][:, :, 0, cmd_slice].argmax(-1)
+    return Rollout(
+        leader=td["leader", "position"][:, :, 0].cpu(),
+        followers=td["followers", "position"].cpu(),
+        prey=td["prey_position"].cpu(),
+        sent=td["leader", "command"][:, :, 0].argmax(-1).cpu() if env.commands else None,
+        heard=None if heard is None else heard.cpu(),
+        force=td["followers", "action"].clamp(-1, 1).cpu(),
+        caught=captured(td).cpu(),
+        sees=td["next", "followers", "sees_prey"][..., 0].cpu(),
+    )
+
+
+def mutual_information(x: np.ndarray, y: np.ndarray) -> float:
+    """Plug-in estimate of I(X; Y) in bits from paired discrete samples."""
+    x, y = np.asarray(x).ravel(), np.asarray(y).ravel()
+    if x.size == 0:
+        return 0.0
+    _, xi = np.unique(x, return_inverse=True)
+    _, yi = np.unique(y, return_inverse=True)
+    joint = np.zeros((xi.max() + 1, yi.max() + 1))
+    np.add.at(joint, (xi, yi), 1.0)
+    joint /= joint.sum()
+    px, py = joint.sum(1, keepdims=True), joint.sum(0, keepdims=True)
+    nz = joint > 0
+    return float((joint[nz] * np.log2(joint[nz] / (px @ py)[nz])).sum())
+
+
+def direction_bin(vec: np.ndarray) -> np.ndarray:
+    """Sector (of DIRECTION_BINS) of the angle of vectors [..., 2]; zero vectors get their own bin."""
+    angle = np.arctan2(vec[..., 1], vec[..., 0])
+    sector = np.floor((angle + math.pi) / (2 * math.pi) * DIRECTION_BINS).astype(int) % DIRECTION_BINS
+    return np.where(np.hypot(vec[..., 0], vec[..., 1]) < 1e-6, DIRECTION_BINS, sector)
+
+
+def occupied_area(path: np.ndarray, cells: int = GRID_CELLS, extent: float = 1.3) -> float:
+    """Area of the grid cells (of side 2 * extent / cells) that a path [T, 2] visits."""
+    idx = np.clip(np.floor((path + extent) / (2 * extent) * cells).astype(int), 0, cells - 1)
+    visited = {(int(i), int(j)) for i, j in idx}
+    return len(visited) * (2 * extent / cells) ** 2
+
+
+def hull_area(path: np.ndarray) -> float:
+    """Area of the convex hull of a path [T, 2] (0 when it is a point or a line)."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    try:
+        return float(ConvexHull(path).volume)
+    except (QhullError, ValueError):
+        return 0.0
+
+
+def speaker_listener(r: Rollout, seed: int = 0) -> dict:
+    """Mutual information of the channel, each beside its shuffled-command baseline."""
+    if r.sent is None:
+        return {}
+    rng = np.random.default_rng(seed)
+    bearing = direction_bin((r.prey - r.leader).numpy())  # [T, B]
+    sent = r.sent.numpy()
+    heard = r.heard.numpy()
+    heard_force = direction_bin(r.force.numpy())  # [T, B, n]
+    listener = [mutual_information(heard, heard_force[..., j]) for j in range(heard_force.shape[-1])]
+    listener_null = [
+        mutual_information(rng.permutation(heard.ravel()), heard_force[..., j]) for j in range(heard_force.shape[-1])
+    ]
+    return {
+        "speaker_bits": mutual_information(bearing, sent),
+        "speaker_bits_shuffled": mutual_information(bearing, rng.permutation(sent.ravel())),
+        "listener_bits_per_follower": listener,
+        "listener_bits_shuffled": listener_null,
+    }
+
+
+def meaning(r: Rollout) -> dict:
+    """Command frequencies and each follower's mean force given the command it hears."""
+    if r.sent is None:
+        return {}
+    freq = np.bincount(r.sent.numpy().ravel(), minlength=N_COMMANDS) / r.sent.numel()
+    heard = r.heard.numpy()
+    force = r.force.numpy()  # [T, B, n, 2]
+    mean_force = {}
+    for c in range(N_COMMANDS):
+        mask = heard == c
+        if mask.any():
+            mean_force[str(c)] = force[mask].mean(0).tolist()  # [n, 2]
+    return {"command_frequency": freq.tolist(), "follower_mean_force_given_heard_command": mean_force}
+
+
+def confinement(r: Rollout, waypoint_offset: float) -> dict:
+    """Prey's occupied area and hull area per episode, and its mean distance to its escape point."""
+    prey = r.prey.numpy()  # [T, B, 2]
+    areas = [occupied_area(prey[:, b]) for b in range(prey.shape[1])]
+    hulls = [hull_area(prey[:, b]) for b in range(prey.shape[1])]
+    predators = torch.cat([r.leader.unsqueeze(2), r.followers], 2)  # [T, B, P, 2]
+    points = prey_rules.waypoints(waypoint_offset)
+    targets = torch.stack([prey_rules.escape_target(p.permute(2, 1, 0), points).T for p in predators])  # [T, B, 2]
+    to_target = (targets - r.prey).norm(dim=-1)
+    return {
+        "occupied_area": float(np.mean(areas)),
+        "hull_area": float(np.mean(hulls)),
+        "distance_to_escape_point": float(to_target.mean()),
+    }
+
+
+def roles(r: Rollout) -> dict:
+    predators = torch.cat([r.leader.unsqueeze(2), r.followers], 2)  # [T, B, P, 2]
+    dist = (predators - r.prey.unsqueeze(2)).norm(dim=-1).mean((0, 1))  # [P]
+    caught = r.caught.float().sum((0, 1))
+    return {
+        "mean_distance_to_prey": dist.tolist(),
+        "capture_share": (caught / caught.sum().clamp_min(1)).tolist(),
+        "follower_sees_prey": r.sees.float().mean((0, 1)).tolist(),
+    }
+
+
+def captures_per_episode(r: Rollout) -> float:
+    return float(r.caught.float().sum() / r.caught.shape[1])
+
+
+def analyze_run(run_dir: Path, games: int = 1000, seed: int = EVAL_SEED, overrides: dict | None = None) -> dict:
+    """analysis.json of one trained run (or policy file; `overrides`: env.* keys of another game)."""
+    from omegaconf import OmegaConf
+
+    cfg, _, team = load_trained(run_dir, "lf-analyze", overrides)
+    result = {"run": str(run_dir), "reward": cfg.reward.name, "seed": cfg.seed, "games": games}
+    result["overrides"] = overrides or {}
+
+    env = LeaderFollowerEnv(cfg.env, cfg.reward, 0, num_envs=games, device=cfg.device, seed=seed)
+    base_rollout = rollout(team.policy, env, seed)
+    base = captures_per_episode(base_rollout)
+    interventions = {}
+    for push in ("kept", "removed"):
+        env_cfg = OmegaConf.to_container(cfg.env)
+        env_cfg["comm_force"] = env_cfg["comm_force"] if push == "kept" else 0.0
+        env = LeaderFollowerEnv(env_cfg, cfg.reward, 0, num_envs=games, device=cfg.device, seed=seed)
+        for mode in INTERVENTIONS:
+            gen = torch.Generator(device=env.device).manual_seed(seed)
+            r = rollout(CommandIntervention(team.policy, mode, gen), env, seed)
+            interventions[f"{mode}/push_{push}"] = captures_per_episode(r) - base
+    result["captures_per_episode"] = base
+    result["intervention_change"] = interventions
+    result["meaning"] = meaning(base_rollout)
+    result["information"] = speaker_listener(base_rollout)
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        random = rollout(RandomPolicy(env), env, seed)
+    result["confinement"] = {
+        "trained": confinement(base_rollout, cfg.env.prey.waypoint_offset),
+        "random": confinement(random, cfg.env.prey.waypoint_offset),
+    }
+    result["roles"] = roles(base_rollout)
+    output_path(run_dir, "analysis.json", overrides).write_text(json.dumps(result, indent=2) + "\n")
+    return result
+
+
+@dataclass
+class AnalyzeArgs:
+    """lf-analyze's arguments (and `env.<key>=<value>`: the same team in another game)."""
+
+    run: str | None = None  # a run dir or a policy file
+    sweep: str | None = None  # every finished run under it
+    games: int = 1000
+    threads: int = 0  # torch threads (0: torch's default, every core); 1 beside a training
+
+
+@user_errors("lf-analyze")
+def main(argv: list[str] | None = None) -> None:
+    """`lf-analyze run=<dir or policy file> | sweep=<dir> [games=1000] [env.<key>=<value> ...]`."""
+    a, overrides = parse_args(argv, AnalyzeArgs, "lf-analyze", free=("env.",))
+    set_threads(a.threads, "lf-analyze")
+    if overrides:
+        print(f"[lf-analyze] in another game: {' '.join(f'{k}={v}' for k, v in overrides.items())}", file=sys.stderr)
+    if (a.run is None) == (a.sweep is None) or (overrides and a.run is None):
+        raise ValueError(
+            "usage: lf-analyze run=<run dir or policy file> | sweep=<sweep dir> [games=N] "
+            f"[env.<key>=<value> with run=]; got {' '.join(sys.argv[1:] if argv is None else argv)}"
+        )
+    runs = [Path(a.run)] if a.run is not None else finished_runs(Path(a.sweep), "lf-analyze")
+    if not runs:
+        raise FileNotFoundError(f"sweep={a.sweep}: no finished run (summary.json and checkpoint.pt) under it")
+    for run_dir in runs:
+        res = analyze_run(run_dir, a.games, EVAL_SEED, overrides)
+        info = res["information"]
+        print(
+            f"{run_dir}: {res['captures_per_episode']:.2f} captures/episode; "
+            + ", ".join(f"{k} {v:+.2f}" for k, v in res["intervention_change"].items())
+            + (
+                f"; speaker {info['speaker_bits']:.3f} bits (shuffled {info['speaker_bits_shuffled']:.3f})"
+                if info
+                else ""
+            ),
+            file=sys.stderr,
+        )
+
+
+if __name__ == "__main__":
+    main()

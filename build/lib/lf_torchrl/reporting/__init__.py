@@ -1,0 +1,1 @@
+"""Runs -> statistics, tables, figures and reports."""

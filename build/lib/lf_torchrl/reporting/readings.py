@@ -1,0 +1,197 @@
+"""The readings study's numbers (docs/spec.md#readings): runs split into columns (one per reading of MADDPG, one
+per other algorithm under the paper reading), each column's claims (`report.claims`, its own Holm family) with their
+effects, each column against its base column, the grid against itself, and the channel per column.
+`lf_torchrl.reporting.sensitivity` writes them out.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+from lf_torchrl.config import READINGS_FOR_ONE_REWARD
+from lf_torchrl.reporting.results import (
+    SETTINGS,
+    Run,
+    claims,
+    holm_over,
+    load_runs,
+    mean_ci,
+    per_setting,
+    share_interval,
+)
+
+COLUMNS = ("paper", "respawn", "narrow_view", "respawn_narrow", "prose_case3", "iddpg", "mappo", "ippo")
+OTHER_ALGORITHMS = {  # columns of another algorithm under the paper reading, as results.md describes them
+    "iddpg": "the paper reading with decentralised critics",
+    "mappo": "the paper reading trained by MAPPO (on-policy, centralised values; its own protocol, README)",
+    "ippo": "the paper reading trained by IPPO (MAPPO with each value seeing its own agent only)",
+}
+COUNTED_AS_EVENTS = ("respawn", "respawn_narrow")  # a capture moves the prey: captures are events, not steps
+BASE = {"respawn_narrow": "respawn"}  # the column a column's captures are compared with; the rest: paper
+# Cells topped up from 5 to 10 seeds because a verdict's p fell between 0.01 and 0.2 (optional stopping: their
+# p values are optimistic). From issue 22 on, n = 10 a cell is fixed in advance and nothing is topped up by p.
+TOPPED_UP_BY_P = (
+    "narrow_view x case1",
+    "narrow_view x case3",
+    "respawn x case1",
+    "respawn x case2",
+    "respawn x case3",
+    "respawn x noncom",
+    "respawn_narrow x case1",
+    "respawn_narrow x case2",
+    "respawn_narrow x case3",
+    "respawn_narrow x noncom",
+    "iddpg x case1",
+    "iddpg x noncom",
+)
+
+
+def column_of(run: Run) -> str:
+    """The matrix column of a run: its reading (MADDPG), or its algorithm (under the paper reading)."""
+    if run.algo == "maddpg":
+        return run.reading
+    return run.algo if run.reading == "paper" else f"{run.reading}+{run.algo}"
+
+
+def welch_diff(a: list[float], b: list[float]) -> tuple[float, float]:
+    """mean(a) - mean(b) and the half-width of its 95% Welch interval (NaN with fewer than 2 each)."""
+    if len(a) < 2 or len(b) < 2:
+        return (float(np.mean(a) - np.mean(b)) if a and b else math.nan), math.nan
+    va, vb = np.var(a, ddof=1) / len(a), np.var(b, ddof=1) / len(b)
+    df = (va + vb) ** 2 / (va**2 / (len(a) - 1) + vb**2 / (len(b) - 1)) if va + vb > 0 else 1.0
+    return float(np.mean(a) - np.mean(b)), float(stats.t.ppf(0.975, df) * math.sqrt(va + vb))
+
+
+def effects(table: dict[str, dict]) -> list[tuple[float, float | tuple[float, float], str]]:
+    """Each claim's effect, in `report.claims` order: a capture difference with its 95% Welch half-width, or
+    the mean of the seeds' shares with its 95% bootstrap interval (low, high)."""
+    cap = {s: table[s]["captures_per_100k"] for s in SETTINGS}
+
+    def share(setting: str, who: str) -> tuple[float, tuple[float, float], str]:
+        mean, low, high = share_interval(table[setting][f"{who}_share_per_seed"])
+        return mean, (low, high), f"{who} share"
+
+    out = [(*welch_diff(cap[c], cap["noncom"]), "captures / 100k") for c in ("case1", "case2", "case3")]
+    out += [share("case1", "leader"), share("case2", "follower")]
+    out += [(*welch_diff(cap["case3"], cap[o]), "captures / 100k") for o in ("case1", "case2")]
+    return out
+
+
+def load_columns(sweep: Path, paper: Path | None = None) -> dict[str, list[Run]]:
+    """Runs per column, in COLUMNS order (then any other); the paper column from `paper` if the sweep has none."""
+    runs = load_runs(sweep, algo=None, nested=True)
+    if paper is not None and not any(column_of(r) == "paper" for r in runs):
+        runs += [r for r in load_runs(paper, "maddpg") if r.reading == "paper"]
+    found: dict[str, list[Run]] = {}
+    for r in runs:
+        found.setdefault(column_of(r), []).append(r)
+    order = [c for c in COLUMNS if c in found] + sorted(set(found) - set(COLUMNS))
+    return {c: found[c] for c in order}
+
+
+def matrix(columns: dict[str, list[Run]]) -> dict[str, dict]:
+    """Per column: the table, the tested claims with their effects, the seeds per setting and any borrowed settings."""
+    out = {}
+    paper = [r for r in columns.get("paper", []) if r.eval is not None]
+    for col, runs in columns.items():
+        good = [r for r in runs if r.eval is not None]
+        borrowed = []
+        if col in READINGS_FOR_ONE_REWARD:
+            own = READINGS_FOR_ONE_REWARD[col]
+            borrowed = sorted({r.reward for r in paper if r.reward != own})
+            good = [r for r in good if r.reward == own] + [r for r in paper if r.reward != own]
+        table = per_setting(good)
+        tested = claims(table)
+        for c, (value, ci, unit) in zip(tested, effects(table), strict=True):
+            c["effect"], c["effect_ci"], c["unit"] = value, ci, unit
+            c["repeat"] = set(c["settings"]) <= set(borrowed)  # only borrowed runs: the paper column's test again
+        holm_over(tested, [not c["repeat"] for c in tested])  # each column its own family of its own tests
+        out[col] = {"table": table, "claims": tested, "borrowed": borrowed, "footing": footings(good)}
+    return out
+
+
+def footings(runs: list[Run]) -> dict[str, list[str]]:
+    """What trained a column's runs: footing -> the runs' names (`unrecorded` where a summary has none)."""
+    found: dict[str, list[str]] = {}
+    for r in runs:
+        label = (r.provenance or {}).get("footing", "unrecorded")
+        found.setdefault(label, []).append(r.dir.name)
+    return dict(sorted(found.items()))
+
+
+def own_tests(col: dict) -> tuple[int, int]:
+    """(claims that hold after Holm, claims tested) among a column's own tests: repeats are not counted."""
+    own = [c for c in col["claims"] if not c["repeat"] and not math.isnan(c["p"])]
+    return sum(c["holds_holm"] for c in own), len(own)
+
+
+def channel(runs: list[Run]) -> dict[str, dict[str, tuple[float, float] | None]]:
+    """Per COM setting, from analysis.json: the cost of forcing "free" (captures/episode), speaker and listener bits."""
+    out = {}
+    for setting in ("case1", "case2", "case3"):
+        found = [r.analysis for r in runs if r.reward == setting and r.analysis]
+        info = [a["information"] for a in found if a.get("information")]
+        out[setting] = {
+            "free_cost": mean_ci([-a["intervention_change"]["free/push_kept"] for a in found]) if found else None,
+            "speaker_bits": mean_ci([i["speaker_bits"] for i in info]) if info else None,
+            "listener_bits": mean_ci([float(np.mean(i["listener_bits_per_follower"])) for i in info]) if info else None,
+            "seeds": len(found),
+        }
+    return out
+
+
+def welch_rows(a: dict[str, dict], b: dict[str, dict], settings: tuple[str, ...] = SETTINGS) -> list[dict]:
+    """Captures per 100k of table `a` against table `b` (`per_setting`), per setting with runs on both
+    sides: the means, the difference with its 95% Welch interval and the two-sided Welch p."""
+    rows = []
+    for s in settings:
+        x, y = a[s]["captures_per_100k"], b[s]["captures_per_100k"]
+        if not x or not y:
+            continue
+        diff, ci = welch_diff(x, y)
+        p = float(stats.ttest_ind(x, y, equal_var=False).pvalue) if len(x) > 1 and len(y) > 1 else math.nan
+        rows.append(
+            {
+                "setting": s,
+                "n": (len(x), len(y)),
+                "means": (float(np.mean(x)), float(np.mean(y))),
+                "diff": diff,
+                "ci": ci,
+                "p": p,
+            }
+        )
+    return rows
+
+
+def against_base(tested: dict[str, dict]) -> dict[str, dict]:
+    """Each column's own runs against its base column's (`BASE`: the paper column, or respawn for
+    respawn_narrow, so that events meet events), per setting (`welch_rows`). Left out: settings a column
+    borrows from the paper column, columns whose base has no runs, and respawn (events against steps)."""
+    out = {}
+    for c, t in tested.items():
+        base = BASE.get(c, "paper")
+        events_meet_steps = (c in COUNTED_AS_EVENTS) != (base in COUNTED_AS_EVENTS)  # respawn: no base
+        if c == "paper" or base not in tested or events_meet_steps:
+            continue
+        settings = tuple(s for s in SETTINGS if s not in t["borrowed"])
+        out[c] = {"base": base, "rows": welch_rows(t["table"], tested[base]["table"], settings)}
+    return out
+
+
+def grid_against_itself(tested: dict[str, dict], columns: dict[str, list[Run]], paper: Path | None) -> dict | None:
+    """The same configs trained twice: the sweep's own paper column (the study's footing) against the grid
+    in `paper` (another code version and precision), per setting (`welch_rows`); None unless both exist.
+    (`load_columns` takes the paper column from `paper` only when the sweep has none of its own.)"""
+    if paper is None or "paper" not in tested:
+        return None
+    if any(paper.resolve() in r.dir.resolve().parents for r in columns["paper"]):
+        return None  # the paper column is the grid itself
+    grid = [r for r in load_runs(paper, "maddpg") if r.reading == "paper" and r.eval is not None]
+    return {
+        "rows": welch_rows(tested["paper"]["table"], per_setting(grid)),
+        "footings": (tested["paper"]["footing"], footings(grid)),
+    }

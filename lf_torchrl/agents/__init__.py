@@ -1,1 +1,0 @@
-"""The learners: batched actors and critics, and the MADDPG loss."""

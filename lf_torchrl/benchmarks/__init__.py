@@ -1,1 +1,0 @@
-"""`lf-bench`'s benchmarks (lf_torchrl/bench.py is its command line)."""

@@ -1,0 +1,1 @@
+"""The command-line entry points and their one-line errors."""
