@@ -82,13 +82,6 @@ def test_bf16_on_a_cpu_that_emulates_it_is_said_in_one_line(tmp_path: Path, monk
         lines = [ln for ln in capsys.readouterr().err.splitlines() if "bf16 is emulated here" in ln]
         assert len(lines) == (1 if said else 0)
         assert not said or lines[0].startswith("[lf-train] algo.precision=bf16 on a CPU without native bf16")
-    # how much slower, as measured on a CPU whose kernels torch runs here too
-    monkeypatch.setattr(experiment, "native_bf16", lambda: None)
-    for isa, figure in (("AVX2", "13-14x slower a seed"), ("AVX512", "1.8-1.9x slower a seed"), ("NEON", "slower")):
-        monkeypatch.setattr(torch.backends.cpu, "get_cpu_capability", lambda isa=isa: isa)
-        experiment.warn_if_bf16_is_emulated("bf16", "cpu")
-        line = capsys.readouterr().err
-        assert f"ten bf16 seeds measured {figure}" in line and "train in fp32 here" in line
 
 
 def test_the_study_scripts_guard_refuses_a_commit_of_another_footing(tmp_path: Path) -> None:

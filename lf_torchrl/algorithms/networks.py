@@ -137,7 +137,7 @@ class _Bf16ReLU(torch.autograd.Function):
 def narrow_output(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     """x W + b for an output layer narrower than `NARROW` columns, its weights zero-padded to `NARROW` and the
     output cut back: torch's CPU bmm runs a 7-column (or 1-column) product at a third to a half the speed
-    of a 16-column one, in the forward and in the weights' gradient (`python scripts/narrow_matmul.py`; on
+    of a 16-column one, in the forward and in the weights' gradient (`python benchmarks/narrow_matmul.py`; on
     an AVX2 EPYC). The padded columns' gradients are zero and never reach a parameter. CPU only: a GPU's
     matmuls were not measured narrow."""
     out = w.shape[-1]
@@ -149,7 +149,7 @@ def dot_output(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tenso
     """x w + b for a one-column output layer, x [N, B, H] and w [N, H, 1], as a dot product per row: a sixteenth of
     the padded product's flops (`narrow_output`), and its backward two elementwise passes. MADDPG's critics at ten
     seeds, fp32, one thread, forward and backward: 10.6 against 16.2 ms (scratch timing); `python
-    scripts/round_ab.py` (against a85ab84's round) 1.10-1.15x before, 1.21-1.23x after, one seed and ten (a 2-core
+    benchmarks/round_ab.py` (against a85ab84's round) 1.10-1.15x before, 1.21-1.23x after, one seed and ten (a 2-core
     AVX2 EPYC). CPU fp32 only: bf16 (kept padded, its bits unchanged) and a GPU were not measured."""
     return (x * w.transpose(1, 2)).sum(-1, keepdim=True) + b
 

@@ -71,9 +71,9 @@ class PPOConfig:
     # to every predator), and Adam moves a weight by about `lr` a step, so unscaled targets are learnt slowly.
     value_scale: float = 10.0
     precision: str = "fp32"  # fp32 | bf16: bf16 autocast of the update's matmuls; weights, Adam, losses fp32
-    # torch.compile the loss (`objective`, its backward with it): on a 2-core AMX Xeon in fp32 1.36x at one seed and
-    # 1.20x at ten after 20-28 s of compiling, but 0.6-0.7x in bf16 (docs/speed.md). Other digits than eager (its own
-    # footing); on a CPU it needs a C++ compiler and threads=1 (at more, its sums depend on the threads).
+    # torch.compile the loss (`objective`, its backward with it): faster in fp32 on a CPU, slower in bf16 (the record:
+    # benchmarks/journal.md). Other digits than eager (its own footing); on a CPU it needs a C++ compiler and threads=1
+    # (at more, its sums depend on the threads).
     compile: bool = False
 
 

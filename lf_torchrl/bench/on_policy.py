@@ -67,7 +67,7 @@ def _on_policy_case(cfg_overrides: list[str], args: argparse.Namespace) -> dict:
         "collect_s": collect_s,
         "frames": frames,
         "bmm": bmm_rates,
-        # the parts `update` times, for a script that times inside them (scripts/update_matmuls.py)
+        # the parts `update` times, for a script that times inside them (benchmarks/update_matmuls.py)
         "algorithm": parts.algorithm,
         "batch": batch,
         "limit": limit,

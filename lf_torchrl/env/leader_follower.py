@@ -106,7 +106,7 @@ class LeaderFollowerEnv(GameStateAccess, EnvBase):
         self._curriculum_over = self.curriculum_cfg.episodes == 0
         self._started = [0] * self.n_seeds  # episodes started in each seed's games; drives its curriculum
         self._continue_on_reset = False  # set by load_game_state: the next full reset continues those games
-        # The physics-to-observation kernel is pure, so torch.compile can fuse it whole (docs/speed.md, the env).
+        # The physics-to-observation kernel is pure, so torch.compile can fuse it whole (benchmarks/journal.md).
         self._advance = torch.compile(self._advance_eager, dynamic=False) if compile_kernel else self._advance_eager
 
     # ---------------------------------------------------------------- construction

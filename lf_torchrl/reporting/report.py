@@ -186,12 +186,20 @@ class ReportArgs:
     algo: str = "maddpg"  # the algorithm a one-reading report is of
     paper: str | None = None  # the paper reading's sweep, where a study of readings has no paper column
     against: str | None = None  # the same settings trained another way: per-setting differences
+    readme: str | None = None  # a README whose results block to write from `grid`
+    grid: str = "outputs/paper"  # with readme: the grid the block reports
 
 
 @user_errors("lf-report")
 def main(argv: list[str] | None = None) -> None:
     """`lf-report sweep=<dir> [algo=maddpg]`, or over several readings `lf-report sweep=<dir> [paper=<dir>]`."""
     a, _ = parse_args(argv, ReportArgs, "lf-report")
+    if a.readme is not None:
+        from lf_torchrl.reporting.readme import write_readme
+
+        changed = write_readme(Path(a.readme), Path(a.grid))
+        print(f"lf-report: {a.readme}'s results block {'written' if changed else 'unchanged'}", file=sys.stderr)
+        return
     if a.sweep is None:
         raise ValueError(
             "usage: lf-report sweep=<sweep dir> [algo=maddpg] [paper=<the paper reading's sweep>] [against=<sweep>]; "

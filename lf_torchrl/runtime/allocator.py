@@ -3,7 +3,7 @@
 An update allocates and frees the same activations every round (10 MB each at ten seeds). With glibc's
 defaults, a freed block that large is unmapped or trimmed from the heap's top, so the next round's tensors
 come back as fresh pages that the kernel faults in and zeroes: 9,142-10,714 minor page faults a 10-seed
-MADDPG round here, 260-439 with the heap kept (`scripts/heap_faults.py`, 2-core Xeon). It is what
+MADDPG round here, 260-439 with the heap kept (`benchmarks/heap_faults.py`, 2-core Xeon). It is what
 PyTorch's CPU tuning guides get by preloading jemalloc or tcmalloc, without a library to install. Where
 tensors live moves no digit. The price: a process keeps its peak heap until it exits (a training's peak is
 its steady state).

@@ -248,23 +248,14 @@ class ProgressLine:
         self.bar.close()
 
 
-# How much slower ten bf16 seeds trained a seed than ten fp32 seeds where bf16 is emulated, by the kernels torch
-# runs (`lf-bench train --seeds 10`: outputs/bench/train_beside_busy.json alone, train_epyc_69f5bea.json).
-EMULATED_BF16 = {
-    "AVX512": "1.8-1.9x slower a seed than fp32 on a 2-core AVX-512 Xeon without AMX",
-    "AVX2": "13-14x slower a seed than fp32 on a 2-core AVX2 EPYC",
-}
-
-
 def warn_if_bf16_is_emulated(algo_precision: str, device: str) -> None:
-    """One line where bf16 was asked for on a CPU that has no native bf16 matmuls: there it is slower, by how much
-    `lf-bench train` measured on a CPU with the same vector kernels."""
+    """One line where bf16 was asked for on a CPU that has no native bf16 matmuls: there it trains slower than fp32
+    (`lf-bench train` measures by how much on the machine it runs on)."""
     if algo_precision == "bf16" and torch.device(device).type == "cpu" and native_bf16() is None:
-        measured = EMULATED_BF16.get(torch.backends.cpu.get_cpu_capability(), "slower than fp32")
         print(
             f"[lf-train] algo.precision=bf16 on a CPU without native bf16 matmuls ({cpu_model()}: no AMX or "
-            f"AVX512_BF16): bf16 is emulated here, ten bf16 seeds measured {measured} (`lf-bench train` times "
-            "this machine); train in fp32 here. Its digits also differ from a CPU with native bf16",
+            "AVX512_BF16): bf16 is emulated here and trains slower than fp32 (`lf-bench train` measures how much); "
+            "train in fp32 here. Its digits also differ from a CPU with native bf16",
             file=sys.stderr,
         )
 
@@ -277,8 +268,8 @@ def warn_if_mkl_is_generic(device: str) -> None:
     status = runtime.applied().get("mkl_kernels", "called from Python: the lf-* commands load them")
     why = {"loaded": "torch was imported before the command line loaded them"}.get(status, status)
     print(
-        f"[lf-train] MKL runs its generic fp32 code on this AMD CPU ({cpu_model()}; {why}): fp32 matmuls ~1.5x "
-        "slower than with MKL's own kernels, a MADDPG round 1.1-1.2x (lf_torchrl/runtime/mkl.py)",
+        f"[lf-train] MKL runs its generic fp32 code on this AMD CPU ({cpu_model()}; {why}): fp32 matmuls run "
+        "slower than with MKL's own kernels (lf_torchrl/runtime/mkl.py)",
         file=sys.stderr,
     )
 

@@ -4,13 +4,13 @@ one row of float32 (`Transitions`), so that sampling reads one contiguous row a 
 Why packed: a TensorDict storage keeps each key in a tensor of its own, and a draw of 1,024 transitions
 out of a million is then one random memory access per key and transition (ten keys here, and the index key
 `TensorDictReplayBuffer` adds). Ten seeds' draws of 10 x 1,024 each: 75.5 ms per-key against 46.0 ms packed
-with a million stored, 55.4 against 44.9 ms with 100,000 (`scripts/replay_draws.py`; 2-core Xeon, one
+with a million stored, 55.4 against 44.9 ms with 100,000 (`benchmarks/replay_draws.py`; 2-core Xeon, one
 thread). Gathered into one block for all seeds (`sample_updates`) instead of sampled a seed and stacked:
 118.4 against 165.4 ms with 100,000 stored (1.40x; per-key 178.2 ms; the same script, beside a benchmark
 on the other core). The indices are TorchRL's `RandomSampler`'s (one `randint` from the seed's own
 generator), so a batch holds the same transitions, bit for bit, as a `TensorDictReplayBuffer` would give.
 The rows sit on 2 MiB pages (`HugePageStorage`): ten seeds' draws from full buffers of a million, 48.8 and 53.7
-ms against 63.3 and 70.8 ms on 4 KiB pages (1.31x; `scripts/huge_pages.py`, a process each, alternated).
+ms against 63.3 and 70.8 ms on 4 KiB pages (1.31x; `benchmarks/huge_pages.py`, a process each, alternated).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 # SLURM through submitit (pip install -e '.[cluster]'): lf-train -m hydra/launcher=slurm hydra.launcher.partition=<p> ...
 # One job per run (or per population, experiment.seeds=S). Sized from lf-bench train on a 2-core machine
-# (outputs/bench/train.json): a one-seed paper run ~7 min, a 10-seed bf16 population ~40 min; the replay
+# (benchmarks/records/train.json): a one-seed paper run ~7 min, a 10-seed bf16 population ~40 min; the replay
 # buffers take 0.85 GiB a seed. SLURM's SIGTERM (preemption, time limit) checkpoints every seed at the end
 # of the batch; rerun the sweep with resume=auto to finish it.
 defaults:

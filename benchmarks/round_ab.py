@@ -1,7 +1,7 @@
 """MADDPG's update round against the round it replaced (tests/reference_round.py: the same bits, issue 25), in one
 process, windows alternated, on the paper config's networks and batch (4 actors + 4 critics a seed, 1,024).
 
-    python scripts/round_ab.py [--seeds 1 10] [--windows 7] [--rounds 10] [--threads 1] [overrides ...]
+    python benchmarks/round_ab.py [--seeds 1 10] [--windows 7] [--rounds 10] [--threads 1] [overrides ...]
 
 Prints one JSON line a population size: each round's median ms and the old/new ratio.
 """

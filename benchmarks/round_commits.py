@@ -1,9 +1,9 @@
 """MADDPG's update round of two commits, each from a git worktree of it, in new processes alternated (A, B, A, B,
-...): issue 25's "against the previous commit alternately on the same machine". `scripts/round_ab.py` times the
+...): issue 25's "against the previous commit alternately on the same machine". `benchmarks/round_ab.py` times the
 round against `tests/reference_round.py` in one process, but that reference shares today's models (the Gumbel draw,
 the joint action, the loss class), so it is not the older commit as a user ran it; this is.
 
-    python scripts/round_commits.py <commit A> <commit B> [--seeds 10] [--precision bf16] [--pairs 8]
+    python benchmarks/round_commits.py <commit A> <commit B> [--seeds 10] [--precision bf16] [--pairs 8]
         [--windows 3] [--rounds 5] [--out FILE]
 
 Each process builds the paper config's learner (S seeds, batches [S, batch_size] from its games, one thread),

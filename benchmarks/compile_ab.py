@@ -6,9 +6,9 @@ IPPO's `objective` (both ensembles, the two `ClipPPOLoss` calls, the value loss,
 AOTAutograd its backward with it. Clipping, fused Adam and MADDPG's soft update stay eager (each already a few
 foreach kernels).
 
-    python scripts/compile_ab.py --algo maddpg [--seeds 1 10] [--modes default max-autotune-no-cudagraphs]
+    python benchmarks/compile_ab.py --algo maddpg [--seeds 1 10] [--modes default max-autotune-no-cudagraphs]
         [--windows 5] [--threads 1] [--global-rng] [overrides ...]
-    python scripts/compile_ab.py --algo mappo [...]    # experiment=ppo; one update = 10 epochs x 4 minibatches
+    python benchmarks/compile_ab.py --algo mappo [...]    # experiment=ppo; one update = 10 epochs x 4 minibatches
 
 MADDPG draws its Gumbel noise from each seed's own generator, which torch.compile does not trace: every draw
 breaks the graph. `--global-rng` draws from torch's global generator instead, so that the loss is one graph

@@ -1,7 +1,7 @@
 """MAPPO's whole update (GAE and every gradient step on one collected batch, lf-bench's case) with the output
 layers padded (`models.NARROW` = 16) against plain (1), in one process, windows alternated, one thread.
 
-    python scripts/mappo_narrow_ab.py [--seeds 1 10] [--windows 3] [overrides ...]
+    python benchmarks/mappo_narrow_ab.py [--seeds 1 10] [--windows 3] [overrides ...]
 
 Prints one JSON line a population size: each way's seconds per update and their ratio.
 """

@@ -2,7 +2,7 @@
 a 1024^3 sgemm, the bmm of MADDPG's hidden layers, and MADDPG's update round (paper config, one seed and ten), each
 in a new process with and without `LF_TORCHRL_MKL_AMD=generic` (MKL picks its kernels when torch loads).
 
-    python scripts/mkl_amd.py [--pairs 3] [--seeds 1 10] [--threads 1] [overrides ...]
+    python benchmarks/mkl_amd.py [--pairs 3] [--seeds 1 10] [--threads 1] [overrides ...]
 
 Prints one JSON line a process, then one a case: medians each way and their ratio.
 """

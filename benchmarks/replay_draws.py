@@ -3,8 +3,8 @@ by `buffer.sample` a seed and stacked (as `replay.sample_updates` drew them befo
 `sample_updates` (one `index_select` a seed into one block); the same transitions, windows alternated in one
 process.
 
-    python scripts/replay_draws.py --stored 100000 --updates 10     # the figures in docs/speed.md
-    python scripts/replay_draws.py --stored 1000000 --updates 10
+    python benchmarks/replay_draws.py --stored 100000 --updates 10     # the figures in benchmarks/journal.md
+    python benchmarks/replay_draws.py --stored 1000000 --updates 10
 """
 
 from __future__ import annotations

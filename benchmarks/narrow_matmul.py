@@ -2,7 +2,7 @@
 the forward (baddbmm), the weights' gradient (x^T dy) and the input's (dy w^T), at MADDPG's and MAPPO's shapes,
 one seed and ten; a one-column layer also as a dot product (`models.dot_output`, MADDPG's critics in fp32).
 
-    python scripts/narrow_matmul.py [--threads 1] [--repeats 200]
+    python benchmarks/narrow_matmul.py [--threads 1] [--repeats 200]
 
 Prints one JSON line a shape: microseconds a call, plain and padded, and their ratio.
 """

@@ -1,7 +1,7 @@
 """Minor page faults and milliseconds a MADDPG update round with glibc's defaults against the kept heap
 (`lf_torchrl/runtime/allocator.py`), each in a process of its own, on the paper config's learner.
 
-    python scripts/heap_faults.py [--seeds 10] [--rounds 20]
+    python benchmarks/heap_faults.py [--seeds 10] [--rounds 20]
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Where MAPPO's update spends its time: its matmuls, timed inside the real update, against the bmm rate that
 `lf-bench train` divides by, timed right after each update (issue 24: the update at >= 50% of that rate).
 
-    python scripts/update_matmuls.py [--seeds 1 10] [--precision fp32] [--windows 3] [--out FILE.jsonl]
+    python benchmarks/update_matmuls.py [--seeds 1 10] [--precision fp32] [--windows 3] [--out FILE.jsonl]
 
 Each window runs one whole update (GAE, 10 epochs x 4 minibatches) of `lf-bench train algo=mappo`'s case (200 games
 x 50 steps a seed, one thread; lf_torchrl/bench/on_policy.py builds it) with every `bmm` / `baddbmm` timed as

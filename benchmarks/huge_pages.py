@@ -2,7 +2,7 @@
 `LazyTensorStorage` (4 KiB pages), each in a process of its own (where pages come from is a process's
 matter), the two alternated; ten seeds' buffers of random rows, `sample_updates` of 10 x 1,024 a seed.
 
-    python scripts/huge_pages.py [--seeds 10] [--stored 1000000] [--pairs 2] [--threads 1]
+    python benchmarks/huge_pages.py [--seeds 10] [--stored 1000000] [--pairs 2] [--threads 1]
 
 Prints one JSON line a process and the ratio of the medians. Needs --seeds x --stored x 816 bytes of memory
 (8.2 GB at the defaults) a process.

@@ -1,0 +1,33 @@
+"""The README's numbers come from the runs: its results block, regenerated from the committed grid, is what the
+README holds, and the README stays a page for users."""
+
+import re
+from pathlib import Path
+
+from lf_torchrl.reporting.readme import END, START, results_block, write_readme
+
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+
+
+def test_the_readme_results_block_is_what_the_committed_grid_gives(monkeypatch) -> None:
+    monkeypatch.chdir(ROOT)  # the block names the grid as the README's command does
+    text = README.read_text()
+    block = text[text.index(START) : text.index(END) + len(END)]
+    assert block == results_block(Path("outputs/paper"))
+
+
+def test_write_readme_replaces_only_the_block(tmp_path: Path) -> None:
+    readme = tmp_path / "README.md"
+    readme.write_text(f"# title\n\nbefore\n\n{START}\nstale 12,345\n{END}\n\nafter\n")
+    assert write_readme(readme, ROOT / "outputs" / "paper")
+    text = readme.read_text()
+    assert text.startswith("# title\n\nbefore\n\n") and text.endswith("\n\nafter\n") and "stale" not in text
+    assert not write_readme(readme, ROOT / "outputs" / "paper")  # written once, unchanged after
+
+
+def test_the_readme_is_for_users() -> None:
+    text = README.read_text()
+    assert len(text.splitlines()) <= 200
+    assert not re.search(r"\bissue \d+|\b[0-9a-f]{7,40}\b(?![0-9a-f])", text.replace(START, ""))  # no issue numbers, hashes
+    assert "../shared" not in text
