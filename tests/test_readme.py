@@ -29,5 +29,6 @@ def test_write_readme_replaces_only_the_block(tmp_path: Path) -> None:
 def test_the_readme_is_for_users() -> None:
     text = README.read_text()
     assert len(text.splitlines()) <= 200
-    assert not re.search(r"\bissue \d+|\b[0-9a-f]{7,40}\b(?![0-9a-f])", text.replace(START, ""))  # no issue numbers, hashes
+    # no issue numbers or commit hashes
+    assert not re.search(r"\bissue \d+|\b[0-9a-f]{7,40}\b(?![0-9a-f])", text.replace(START, ""))
     assert "../shared" not in text

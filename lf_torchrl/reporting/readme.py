@@ -21,7 +21,8 @@ def results_block(grid: Path) -> str:
     runs = load_runs(grid, "maddpg")
     missing = [r for r in runs if r.problem]
     if missing:
-        raise ValueError(f"grid={grid}: {len(missing)} runs not usable, e.g. {missing[0].dir.name}: {missing[0].problem}")
+        first = missing[0]
+        raise ValueError(f"grid={grid}: {len(missing)} runs not usable, e.g. {first.dir.name}: {first.problem}")
     table = per_setting(runs)
     tested = claims(table)
     seeds = sorted({len(table[s]["seeds"]) for s in SETTINGS})
