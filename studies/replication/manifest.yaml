@@ -1,0 +1,26 @@
+# The replication study: the paper column (MADDPG) and the MAPPO column trained again from new seeds, to see which
+# of the paper's claims, and which of this project's own results, survive another training of the same config.
+name: replication
+question: do the paper column's and the MAPPO column's verdicts hold on an independent training?
+script: studies/replication/run.sh
+commit: 9e9b42a  # every cell trained by this commit, from a git worktree of it
+reading: paper
+seeds: [20, 21, 22, 23, 24, 25, 26, 27, 28, 29]  # fixed in advance; new draws (seeds 10-19 of case 2 were used before)
+columns:
+  paper:
+    algo: maddpg
+    protocol: [experiment=paper, algo.precision=fp32]  # fp32: bf16 is emulated on the CPU that trains it
+  mappo:
+    algo: mappo
+    protocol: [experiment=ppo, logger=none]
+cells:  # one 10-seed population a cell, one process, threads=1; the footing each ran on is in its summaries
+  - {column: paper, reward: case2}
+  - {column: paper, reward: noncom}
+  - {column: paper, reward: case1}
+  - {column: paper, reward: case3}
+  - {column: mappo, reward: case2}
+  - {column: mappo, reward: noncom}
+  - {column: mappo, reward: case1}
+  - {column: mappo, reward: case3}
+footing: {machine: 2-core AMD EPYC (AVX2, bf16 emulated), maddpg: n3 fp32, mappo: n3 fp32, matmuls: MKL path 5}
+interim_looks: []  # every look at a cell's results before all its seeds were in; none so far
