@@ -7,7 +7,7 @@ For each algorithm: the footing this checkout trains here (`provenance.footing`:
 kind) against the footings of the sweep's runs of that algorithm and precision (summary.json -> provenance).
 Exits 2 with one line naming both when they differ, or when the sweep's runs already disagree; an algorithm
 with no runs there yet passes. A footing of the sweep's that differs from this one by its label only passes too:
-where a replay of one of its runs here (scripts/same_digits.py, outputs/footings/same_digits.jsonl) trained the
+where a replay of one of its runs here (scripts/same_digits.py, studies/same_digits/same_digits.jsonl) trained the
 same digits as it, from this footing, and none trained other ones.
 """
 
@@ -24,7 +24,7 @@ try:  # the training worktree's layout: the packaged one, or a commit from befor
 except ImportError:
     from lf_torchrl.provenance import footing
 
-RECORDS = Path(__file__).resolve().parents[1] / "outputs" / "footings" / "same_digits.jsonl"
+RECORDS = Path(__file__).resolve().parents[1] / "studies" / "same_digits" / "same_digits.jsonl"
 
 
 def held(sweep: Path, algo: str, precision: str) -> dict[str, int]:

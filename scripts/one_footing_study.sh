@@ -31,7 +31,7 @@ fi
 wt=${STUDY_WORKTREE:-$repo/../study-$commit}
 made=
 [ -d "$wt" ] || { git -C "$repo" worktree add --detach "$wt" "$commit"; made=1; }
-out=$repo/outputs/sensitivity
+out=$repo/studies/readings
 # The commit must train the study's runs' footing (from 69f5bea MADDPG is at numerics 2; the cells are at 1).
 if ! (cd "$wt" && PYTHONPATH="$wt" python "$repo/scripts/footing_guard.py" "$out" bf16 maddpg iddpg); then
   [ -z "$made" ] || git -C "$repo" worktree remove --force "$wt"  # a refused commit leaves no worktree behind
@@ -51,4 +51,4 @@ for name in "${only[@]}"; do  # in the order given
   done
   echo "one_footing_study: $reading x $reward ($algo) seeds $first-$((first + n - 1)) done: commit its files (no weights)"
 done
-echo "one_footing_study: all cells done; lf-report sweep=outputs/sensitivity paper=outputs/paper"
+echo "one_footing_study: all cells done; lf-report sweep=studies/readings paper=studies/paper_grid"

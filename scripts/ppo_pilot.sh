@@ -6,7 +6,7 @@
 #   scripts/ppo_pilot.sh [out_dir] ["case2 case1 case3 noncom"]
 # Figure and table: python scripts/ppo_pilot_figure.py [out_dir]
 set -euo pipefail
-out=${1:-outputs/ppo_pilot}
+out=${1:-studies/ppo_pilot}
 rewards=${2:-case2 case1}
 common=(experiment.num_envs=200 experiment.eval_every_episodes=1000 experiment.eval_games=200
         experiment.checkpoint_every_episodes=5000 logger=none threads=1 resume=auto)

@@ -1,11 +1,11 @@
 """The on-policy pilot's figure (issue 24): greedy captures per episode against env-steps and against wall time
 per seed, MAPPO, IPPO and MADDPG on the same axes, case 2 and case 1; its data beside it as JSON.
 
-    python scripts/ppo_pilot_figure.py [outputs/ppo_pilot] [outputs/paper]
+    python scripts/ppo_pilot_figure.py [studies/ppo_pilot] [studies/paper_grid]
 
 Curves are the in-training greedy evaluations (200 games, one episode each, the same games every time) of
 each run dir's metrics.csv. Wall time per seed is the process's wall time over the seeds it trained together.
-MADDPG's committed grid (`outputs/paper`, fp32, one seed a process, trained on another machine) is drawn
+MADDPG's committed grid (`studies/paper_grid`, fp32, one seed a process, trained on another machine) is drawn
 dashed on the env-steps axis only: its wall times are another machine's.
 """
 
@@ -135,4 +135,4 @@ def table(data: dict, committed: dict) -> str:
 
 if __name__ == "__main__":
     args = [Path(a) for a in sys.argv[1:]]
-    main(args[0] if args else Path("outputs/ppo_pilot"), args[1] if len(args) > 1 else Path("outputs/paper"))
+    main(args[0] if args else Path("studies/ppo_pilot"), args[1] if len(args) > 1 else Path("studies/paper_grid"))

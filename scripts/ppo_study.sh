@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Issue 24's 80 runs: MAPPO and IPPO under the paper reading, case1/case2/case3/noncom x seeds 0-9, each cell
-# one 10-seed population on the on-policy protocol (experiment=ppo, fp32), into outputs/sensitivity/paper/
+# one 10-seed population on the on-policy protocol (experiment=ppo, fp32), into studies/readings/paper/
 # beside the IDDPG cells, then lf-evaluate and lf-analyze per seed. Trained by one commit, from a git worktree
 # of it (development goes on beside it); a commit or CPU that trains another footing than the cells' is refused
 # (scripts/footing_guard.py). Resumable: rerun the same line. ~4 min of one core per seed on the
@@ -15,7 +15,7 @@ repo=$(git rev-parse --show-toplevel)
 wt=${STUDY_WORKTREE:-$repo/../ppo-study-$commit}
 made=
 [ -d "$wt" ] || { git -C "$repo" worktree add --detach "$wt" "$commit"; made=1; }
-out=$repo/outputs/sensitivity/paper
+out=$repo/studies/readings/paper
 # The commit must train the cells' footing (they are MAPPO/IPPO numerics 1, fp32, on an AVX-512 CPU).
 # shellcheck disable=SC2086  # $algos is a list
 if ! (cd "$wt" && PYTHONPATH="$wt" python "$repo/scripts/footing_guard.py" "$out" fp32 $algos); then
@@ -37,4 +37,4 @@ for algo in $algos; do
     echo "ppo_study: $algo x $reward seeds 0-9 done: commit its files (no weights)"
   done
 done
-echo "ppo_study: all cells done; lf-report sweep=outputs/sensitivity paper=outputs/paper"
+echo "ppo_study: all cells done; lf-report sweep=studies/readings paper=studies/paper_grid"

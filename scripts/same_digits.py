@@ -5,11 +5,11 @@ same digits, so that one study column could grow on either (issue 22: one footin
 
     python scripts/same_digits.py <run dir> [--seconds 150] [--threads N] [--generic] [--out FILE]
 
-<run dir> is the population's first seed (`outputs/sensitivity/paper/case2_mappo_seed0`). The replay runs for
+<run dir> is the population's first seed (`studies/readings/paper/case2_mappo_seed0`). The replay runs for
 --seconds at --threads (default: the run's own `threads=`, else 1), then stops. On an AMD CPU the commit may predate
 `lf_torchrl/runtime/mkl.py`: MKL's own kernels are then preloaded (LD_PRELOAD) as today's commands load them, or
 not with
---generic (MKL's generic code). Prints one JSON line, also appended to --out (outputs/footings/same_digits.jsonl):
+--generic (MKL's generic code). Prints one JSON line, also appended to --out (studies/same_digits/same_digits.jsonl):
 the run, its footing and this machine's, how many rows of each seed matched, and the first row and columns that
 did not.
 """
@@ -99,7 +99,7 @@ def main() -> None:
     parser.add_argument("--seconds", type=int, default=150)
     parser.add_argument("--threads", type=int, default=None, help="the replay's torch threads (the run's own)")
     parser.add_argument("--generic", action="store_true", help="on an AMD CPU, MKL's generic code")
-    parser.add_argument("--out", type=Path, default=REPO / "outputs" / "footings" / "same_digits.jsonl")
+    parser.add_argument("--out", type=Path, default=REPO / "studies" / "same_digits" / "same_digits.jsonl")
     args = parser.parse_args()
     if not (args.run / "summary.json").is_file():
         sys.exit(f"same_digits: {args.run / 'summary.json'} is missing: give a run's first seed dir")

@@ -1,7 +1,7 @@
 """Two sets of runs of one setting compared: each seed's greedy captures per 100k steps (eval.json), the
 difference of the means with its 95% Welch interval, Welch's two-sided p and Mann-Whitney's.
 
-    python scripts/welch_cells.py outputs/round_check outputs/paper --reward case2
+    python scripts/welch_cells.py studies/round_checks/round_check studies/paper_grid --reward case2
 """
 
 from __future__ import annotations

@@ -128,7 +128,7 @@ def test_a_video_of_a_policy_file(policy: Path) -> None:
         assert gif.n_frames == 50
 
 
-SHIPPED = Path(__file__).parent.parent / "outputs" / "paper" / "policies"
+SHIPPED = Path(__file__).parent.parent / "studies" / "paper_grid" / "policies"
 
 
 def test_every_committed_policy_file_loads() -> None:

@@ -14,16 +14,16 @@ def test_the_readme_results_block_is_what_the_committed_grid_gives(monkeypatch) 
     monkeypatch.chdir(ROOT)  # the block names the grid as the README's command does
     text = README.read_text()
     block = text[text.index(START) : text.index(END) + len(END)]
-    assert block == results_block(Path("outputs/paper"))
+    assert block == results_block(Path("studies/paper_grid"))
 
 
 def test_write_readme_replaces_only_the_block(tmp_path: Path) -> None:
     readme = tmp_path / "README.md"
     readme.write_text(f"# title\n\nbefore\n\n{START}\nstale 12,345\n{END}\n\nafter\n")
-    assert write_readme(readme, ROOT / "outputs" / "paper")
+    assert write_readme(readme, ROOT / "studies" / "paper_grid")
     text = readme.read_text()
     assert text.startswith("# title\n\nbefore\n\n") and text.endswith("\n\nafter\n") and "stale" not in text
-    assert not write_readme(readme, ROOT / "outputs" / "paper")  # written once, unchanged after
+    assert not write_readme(readme, ROOT / "studies" / "paper_grid")  # written once, unchanged after
 
 
 def test_the_readme_is_for_users() -> None:

@@ -16,16 +16,20 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-SHIPPED = ROOT / "outputs" / "paper" / "policies" / "case2.pt"
-SWEEP = ROOT / "outputs" / "paper"
+SHIPPED = ROOT / "studies" / "paper_grid" / "policies" / "case2.pt"
+SWEEP = ROOT / "studies" / "paper_grid"
 
 
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory) -> Path:
     """The bin dir of a new venv with the wheel installed."""
     tmp = tmp_path_factory.mktemp("wheel")
+    src = tmp / "src"  # a copy: setuptools writes its build/ beside the sources, and the checkout stays as it is
+    shutil.copytree(ROOT / "lf_torchrl", src / "lf_torchrl", ignore=shutil.ignore_patterns("__pycache__"))
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy(ROOT / name, src / name)
     build = subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-w", str(tmp / "dist"), str(ROOT)],
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-w", str(tmp / "dist"), str(src)],
         capture_output=True,
         text=True,
         timeout=600,

@@ -1,8 +1,8 @@
 """Evaluation: captures by capturer under a policy, deterministic and batched; `lf-evaluate`.
 
-    lf-evaluate run=outputs/train/case1_maddpg_seed0            # -> <run>/eval.json
+    lf-evaluate run=studies/paper_run/case1_maddpg_seed0            # -> <run>/eval.json
     lf-evaluate sweep=outputs/sweeps/<date> episodes=2000        # every run of a sweep
-    lf-evaluate run=outputs/paper/policies/case1.pt              # a shipped policy file (evaluation/policies.py)
+    lf-evaluate run=studies/paper_grid/policies/case1.pt              # a shipped policy file (evaluation/policies.py)
     lf-evaluate run=<dir> export=<file.pt>                       # write a finished run's actors to a policy file
 
 The paper's protocol (docs/spec.md#protocol): 100,000 steps with the deterministic policy, no curriculum, here

@@ -1,10 +1,10 @@
 """Trained teams that ship: a finished run's actors in one small file, usable without the run.
 
-    lf-evaluate run=outputs/train/case1_maddpg_seed0 export=outputs/paper/policies/case1.pt
-    lf-evaluate run=outputs/paper/policies/case1.pt            # -> case1.eval.json beside it
-    lf-evaluate run=outputs/paper/policies/case1.pt video=2    # -> case1.episodes.gif
-    lf-analyze run=outputs/paper/policies/case1.pt             # -> case1.analysis.json
-    lf-evaluate run=outputs/paper/policies/case1.pt env.view_radius=0.25   # the same team in another game
+    lf-evaluate run=studies/paper_run/case1_maddpg_seed0 export=studies/paper_grid/policies/case1.pt
+    lf-evaluate run=studies/paper_grid/policies/case1.pt            # -> case1.eval.json beside it
+    lf-evaluate run=studies/paper_grid/policies/case1.pt video=2    # -> case1.episodes.gif
+    lf-analyze run=studies/paper_grid/policies/case1.pt             # -> case1.analysis.json
+    lf-evaluate run=studies/paper_grid/policies/case1.pt env.view_radius=0.25   # the same team in another game
 
 A policy file holds the actors' weights (no critics, targets, optimizers or buffer: ~100 KB), the
 config they were trained under, the run's progress and summary, and the run it came from. It is read

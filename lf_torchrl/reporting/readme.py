@@ -11,7 +11,7 @@ from pathlib import Path
 
 from lf_torchrl.reporting.results import ALPHA, SETTINGS, claims, load_runs, mean_ci, per_setting
 
-START = "<!-- results: written by `lf-report readme=README.md grid=outputs/paper`; edit the runs, not this block -->"
+START = "<!-- results: written by `lf-report readme=README.md grid=studies/paper_grid`; edit the runs, not this -->"
 END = "<!-- results: end -->"
 NAMES = {"case1": "Case 1", "case2": "Case 2", "case3": "Case 3", "noncom": "non-COM"}
 

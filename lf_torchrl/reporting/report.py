@@ -187,7 +187,7 @@ class ReportArgs:
     paper: str | None = None  # the paper reading's sweep, where a study of readings has no paper column
     against: str | None = None  # the same settings trained another way: per-setting differences
     readme: str | None = None  # a README whose results block to write from `grid`
-    grid: str = "outputs/paper"  # with readme: the grid the block reports
+    grid: str = "studies/paper_grid"  # with readme: the grid the block reports
 
 
 @user_errors("lf-report")

@@ -1,4 +1,4 @@
-"""`lf-report sweep=<dir> paper=outputs/paper`: the paper's claims under each reading (docs/spec.md#readings).
+"""`lf-report sweep=<dir> paper=studies/paper_grid`: the paper's claims under each reading (docs/spec.md#readings).
 
 A sweep with several readings (`<reading>/<reward>_<algo>_seed<s>`) and algorithms is split into
 columns: one per reading of MADDPG, plus one per other algorithm under the paper reading: `iddpg`

@@ -1,1 +1,0 @@
-"""`lf-bench`'s benchmarks: throughput side by side with peers and limits (`command.py` is its command line)."""

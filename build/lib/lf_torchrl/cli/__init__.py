@@ -1,1 +1,0 @@
-"""The command-line entry points and their one-line errors."""

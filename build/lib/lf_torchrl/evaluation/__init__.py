@@ -1,1 +1,0 @@
-"""What a trained team does: greedy play and captures, policy files, the channel analysis, videos."""

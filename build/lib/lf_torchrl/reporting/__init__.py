@@ -1,1 +1,0 @@
-"""Runs -> statistics, tables, figures and reports."""
