@@ -44,7 +44,20 @@ def _sweeps(tmp_path: Path) -> tuple[Path, Path]:
         if seed < 2:
             synthetic_run(sweep, "case1", seed, 500 + n, 0.02, algo="iddpg")  # the paper reading, decentralised critics
     _reading_run(sweep, "narrow_view", "case2", 9, 1, 0.0, finished=False)  # killed: named, not averaged
+    (sweep / "manifest.yaml").write_text(yaml.safe_dump(MANIFEST))  # the study's facts: order, wording, looks
     return sweep, paper
+
+
+MANIFEST = {
+    "name": "synthetic",
+    "columns": ["paper", "respawn", "narrow_view", "respawn_narrow", "prose_case3", "iddpg", "mappo", "ippo"],
+    "describe": {"mappo": "the paper reading trained by MAPPO", "iddpg": "decentralised critics"},
+    "interim_looks": [
+        {"cells": ["respawn x case1"], "what": "2 seeds, then 2 more as p was 0.1", "by_p": True},
+        {"cells": ["iddpg x case1"], "what": "1 seed, then 1 more", "by_p": False},
+    ],
+    "cells": [],  # read from the runs by scripts/study_manifest.py; the report does not need them
+}
 
 
 def test_claims_matrix_with_known_answers(tmp_path: Path) -> None:
@@ -104,6 +117,25 @@ def test_mappo_and_ippo_are_columns_of_their_own_against_the_paper_column(tmp_pa
     assert vs["case2"]["diff"] == 1000  # 2000 + n against the paper column's 1000 + n
     text = (sweep / "results.md").read_text()
     assert "`mappo` is the paper reading trained by MAPPO" in text and "| ippo | paper |" in text
+    # the cells' history is the manifest's interim looks, told as they were
+    assert (
+        "topped up because a p fell between 0.01 and 0.2 (optional stopping, so their p values are optimistic): "
+        "respawn x case1." in text
+    )
+    assert "topped up whatever the p: iddpg x case1." in text and "(1 + 1 cells had a look between parts)" in text
+
+
+def test_without_a_manifest_the_report_is_plain_and_a_bad_manifest_is_named(tmp_path: Path) -> None:
+    sweep, paper = _sweeps(tmp_path)
+    (sweep / "manifest.yaml").unlink()
+    out = sensitivity_report(sweep, paper)
+    assert list(out["matrix"]) == ["paper", "narrow_view", "prose_case3", "respawn", "respawn_narrow", "iddpg"]
+    text = (sweep / "results.md").read_text()
+    assert "No interim look at any cell's results is recorded in the study's manifest." in text
+    assert out["against_base"]["respawn_narrow"]["base"] == "respawn"  # from the readings' own keys, not a list
+    (sweep / "manifest.yaml").write_text("columns: [paper]\ninterim_looks: [{cells: [a x b], when: later}]\n")
+    with pytest.raises(ValueError, match=r"manifest\.yaml: .*when"):
+        sensitivity_report(sweep, paper)
 
 
 def test_borrowed_tests_are_repeats_outside_the_family_and_not_counted(tmp_path: Path) -> None:

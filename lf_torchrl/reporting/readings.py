@@ -12,7 +12,9 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
+from lf_torchrl.algorithms import ALGORITHMS
 from lf_torchrl.config import READINGS_FOR_ONE_REWARD
+from lf_torchrl.reporting.manifest import base_of, counts_events
 from lf_torchrl.reporting.results import (
     SETTINGS,
     Run,
@@ -22,31 +24,6 @@ from lf_torchrl.reporting.results import (
     mean_ci,
     per_setting,
     share_interval,
-)
-
-COLUMNS = ("paper", "respawn", "narrow_view", "respawn_narrow", "prose_case3", "iddpg", "mappo", "ippo")
-OTHER_ALGORITHMS = {  # columns of another algorithm under the paper reading, as results.md describes them
-    "iddpg": "the paper reading with decentralised critics",
-    "mappo": "the paper reading trained by MAPPO (on-policy, centralised values; its own protocol, README)",
-    "ippo": "the paper reading trained by IPPO (MAPPO with each value seeing its own agent only)",
-}
-COUNTED_AS_EVENTS = ("respawn", "respawn_narrow")  # a capture moves the prey: captures are events, not steps
-BASE = {"respawn_narrow": "respawn"}  # the column a column's captures are compared with; the rest: paper
-# Cells topped up from 5 to 10 seeds because a verdict's p fell between 0.01 and 0.2 (optional stopping: their
-# p values are optimistic). From issue 22 on, n = 10 a cell is fixed in advance and nothing is topped up by p.
-TOPPED_UP_BY_P = (
-    "narrow_view x case1",
-    "narrow_view x case3",
-    "respawn x case1",
-    "respawn x case2",
-    "respawn x case3",
-    "respawn x noncom",
-    "respawn_narrow x case1",
-    "respawn_narrow x case2",
-    "respawn_narrow x case3",
-    "respawn_narrow x noncom",
-    "iddpg x case1",
-    "iddpg x noncom",
 )
 
 
@@ -81,16 +58,18 @@ def effects(table: dict[str, dict]) -> list[tuple[float, float | tuple[float, fl
     return out
 
 
-def load_columns(sweep: Path, paper: Path | None = None) -> dict[str, list[Run]]:
-    """Runs per column, in COLUMNS order (then any other); the paper column from `paper` if the sweep has none."""
+def load_columns(sweep: Path, paper: Path | None = None, order: list[str] | None = None) -> dict[str, list[Run]]:
+    """Runs per column, in `order` (a manifest's; then the paper column, the other readings and the other
+    algorithms, each by name); the paper column from `paper` if the sweep has none."""
     runs = load_runs(sweep, algo=None, nested=True)
     if paper is not None and not any(column_of(r) == "paper" for r in runs):
         runs += [r for r in load_runs(paper, "maddpg") if r.reading == "paper"]
     found: dict[str, list[Run]] = {}
     for r in runs:
         found.setdefault(column_of(r), []).append(r)
-    order = [c for c in COLUMNS if c in found] + sorted(set(found) - set(COLUMNS))
-    return {c: found[c] for c in order}
+    given = [c for c in order or [] if c in found]
+    rest = sorted(set(found) - set(given), key=lambda c: (c != "paper", c in ALGORITHMS, c))
+    return {c: found[c] for c in given + rest}
 
 
 def matrix(columns: dict[str, list[Run]]) -> dict[str, dict]:
@@ -168,13 +147,13 @@ def welch_rows(a: dict[str, dict], b: dict[str, dict], settings: tuple[str, ...]
 
 
 def against_base(tested: dict[str, dict]) -> dict[str, dict]:
-    """Each column's own runs against its base column's (`BASE`: the paper column, or respawn for
-    respawn_narrow, so that events meet events), per setting (`welch_rows`). Left out: settings a column
-    borrows from the paper column, columns whose base has no runs, and respawn (events against steps)."""
+    """Each column's own runs against its base column's (`manifest.base_of`: the paper column, or the reading it
+    extends, respawn for respawn_narrow, so that events meet events), per setting (`welch_rows`). Left out:
+    settings a column borrows from the paper column, columns whose base has no runs, and events against steps."""
     out = {}
     for c, t in tested.items():
-        base = BASE.get(c, "paper")
-        events_meet_steps = (c in COUNTED_AS_EVENTS) != (base in COUNTED_AS_EVENTS)  # respawn: no base
+        base = base_of(c, list(tested))
+        events_meet_steps = counts_events(c) != counts_events(base)  # respawn: no base
         if c == "paper" or base not in tested or events_meet_steps:
             continue
         settings = tuple(s for s in SETTINGS if s not in t["borrowed"])

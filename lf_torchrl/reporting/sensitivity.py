@@ -19,10 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from lf_torchrl.reporting.manifest import Manifest, counts_events, load
 from lf_torchrl.reporting.readings import (
-    COUNTED_AS_EVENTS,
-    OTHER_ALGORITHMS,
-    TOPPED_UP_BY_P,
     against_base,
     channel,
     grid_against_itself,
@@ -49,25 +47,29 @@ def _cell(c: dict) -> str:
 
 
 def _row(column: str) -> str:
-    return f"{column} (events)" if column in COUNTED_AS_EVENTS else column
+    return f"{column} (events)" if counts_events(column) else column
 
 
-def results_md(sweep: Path, columns: dict[str, list[Run]], tested: dict[str, dict], vs_base: dict[str, dict]) -> str:
+def results_md(
+    sweep: Path, columns: dict[str, list[Run]], tested: dict[str, dict], vs_base: dict[str, dict], m: Manifest
+) -> str:
     """results.md but its last section (`grid_md`): one section a function, in the order they appear."""
     cols = list(tested)
-    lines = _intro(sweep, cols) + _claims_matrix(tested, cols) + _by_rank(tested, cols) + _footing(tested, cols)
+    lines = _intro(sweep, cols, m) + _claims_matrix(tested, cols, m) + _by_rank(tested, cols)
+    lines += _footing(tested, cols)
     lines += _captures(tested, cols) + _against_base(vs_base) + _channel(columns, cols)
     lines += _missing(columns, tested, cols)
     return "\n".join(lines)
 
 
-def _intro(sweep: Path, cols: list[str]) -> list[str]:
-    others = "; ".join(f"`{c}` is {OTHER_ALGORITHMS[c]}" for c in cols if c in OTHER_ALGORITHMS)
-    return [
+def _intro(sweep: Path, cols: list[str], m: Manifest) -> list[str]:
+    others = "; ".join(f"`{c}` is {m.describe[c]}" for c in cols if c in m.describe)
+    head = m.intro or "Each column is a reading or an algorithm"
+    events = [f"`{c}`" for c in cols if counts_events(c)]
+    lines = [
         f"# Which readings reproduce the paper: `{sweep}`",
         "",
-        "Each column is one reading of what the paper leaves open (docs/spec.md#readings), MADDPG, the full protocol "
-        f"(45,000 episodes, 100,000 greedy steps){'; ' + others if others else ''}. "
+        f"{head}{'; ' + others if others else ''}. "
         "A cell: the verdict after Holm's correction, the Holm-adjusted one-sided p, and the effect with its "
         "95% interval: a difference in captures per 100k steps (Welch), or the mean of the seeds' shares "
         "(bootstrap over seeds). Capture claims are tested with Welch's t, one-sided (a rank test beside it "
@@ -78,14 +80,18 @@ def _intro(sweep: Path, cols: list[str]) -> list[str]:
         "claim that reads only settings a column borrows from the paper column is the paper column's test "
         "again: marked a repeat, outside the family and not counted as a reproduction.",
         "",
-        "Under `respawn` and `respawn_narrow` a capture moves the prey to a random point, so captures are "
-        "**events**; elsewhere they are touching steps (MPE counting). Compare verdicts across that line, "
-        "not capture counts.",
-        "",
     ]
+    if events:
+        lines += [
+            f"Under {' and '.join(events)} a capture moves the prey to a random point, so captures are "
+            "**events**; elsewhere they are touching steps (MPE counting). Compare verdicts across that line, "
+            "not capture counts.",
+            "",
+        ]
+    return lines
 
 
-def _claims_matrix(tested: dict[str, dict], cols: list[str]) -> list[str]:
+def _claims_matrix(tested: dict[str, dict], cols: list[str], m: Manifest) -> list[str]:
     lines = [
         "## The claims matrix",
         "",
@@ -104,11 +110,32 @@ def _claims_matrix(tested: dict[str, dict], cols: list[str]) -> list[str]:
         borrowed = tested[c]["borrowed"]
         note = f" ({', '.join(borrowed)} from the paper column: this reading does not change them)" if borrowed else ""
         lines.append(f"- {c}: {seeds}{note}")
-    lines += [
-        "",
-        "Topped up from 5 to 10 seeds because a p fell between 0.01 and 0.2 (optional stopping, so their p "
-        "values are optimistic): " + ", ".join(TOPPED_UP_BY_P) + ". Every other cell's n was fixed before it ran.",
-    ]
+    lines += ["", *_history(m)]
+    return lines
+
+
+def _history(m: Manifest) -> list[str]:
+    """The cells' real history, from the manifest's interim looks: which were read before all their seeds were in."""
+    if not m.interim_looks:
+        return ["No interim look at any cell's results is recorded in the study's manifest."]
+    by_p, other = m.topped_up(by_p=True), m.topped_up(by_p=False)
+    lines = []
+    if by_p:
+        lines.append(
+            f"Trained in two parts with the results read between, and topped up because a p fell between 0.01 and "
+            f"0.2 (optional stopping, so their p values are optimistic): {', '.join(by_p)}."
+        )
+    if other:
+        lines.append(
+            f"Trained in two parts with the results read between, topped up whatever the p: {', '.join(other)}."
+        )
+    told = set(by_p) | set(other)
+    lines.append(
+        f"Every other cell was trained in one run of its seeds ({len(by_p)} + {len(other)} cells had a look between "
+        "parts)."
+        if told
+        else "Every cell was trained in one run of its seeds."
+    )
     return lines
 
 
@@ -222,12 +249,12 @@ def fig_readings(tested: dict[str, dict], path: Path) -> None:
     plt = pyplot()
     cols = list(tested)
     colours = {c: plt.get_cmap("tab10").colors[j % 10] for j, c in enumerate(cols)}
-    steps = [c for c in cols if c not in COUNTED_AS_EVENTS]
-    groups = [g for g in (steps, [c for c in cols if c in COUNTED_AS_EVENTS]) if g]
+    steps = [c for c in cols if not counts_events(c)]
+    groups = [g for g in (steps, [c for c in cols if counts_events(c)]) if g]
     fig, axes = plt.subplots(1, len(groups) + 1, figsize=(6.5 * (len(groups) + 1), 4.5))
     width = 0.8 / len(cols)
     for ax, group in zip(axes[:-1], groups, strict=True):
-        events = group[0] in COUNTED_AS_EVENTS
+        events = counts_events(group[0])
         gw = 0.8 / len(group)
         for j, c in enumerate(group):
             label = c
@@ -262,15 +289,17 @@ def fig_readings(tested: dict[str, dict], path: Path) -> None:
 
 
 def sensitivity_report(sweep: Path, paper: Path | None = None) -> dict[str, dict]:
-    """Write `<sweep>/results.md` and `fig_readings.png`; returns the matrix by column."""
-    columns = load_columns(sweep, paper)
+    """Write `<sweep>/results.md` and `fig_readings.png`; returns the matrix by column. The study's own facts (its
+    column order and wording, its interim looks) come from `<sweep>/manifest.yaml` (`reporting/manifest.py`)."""
+    m = load(sweep)
+    columns = load_columns(sweep, paper, m.columns)
     if not columns:
         raise FileNotFoundError(f"sweep={sweep}: no run dir (with a config.yaml) under it")
     tested = matrix(columns)
     fig_readings(tested, sweep / "fig_readings.png")
     vs_base = against_base(tested)
     vs_grid = grid_against_itself(tested, columns, paper)
-    (sweep / "results.md").write_text(results_md(sweep, columns, tested, vs_base) + grid_md(vs_grid, paper))
+    (sweep / "results.md").write_text(results_md(sweep, columns, tested, vs_base, m) + grid_md(vs_grid, paper))
     return {
         "matrix": tested,
         "against_base": vs_base,

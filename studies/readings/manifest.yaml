@@ -6,15 +6,20 @@ question: 'Which readings of what the paper leaves open reproduce its claims: a 
 commands: [scripts/one_footing_study.sh 0a2c651 1 <cell> ...  (the paper column and the fixed-n top-ups), scripts/ppo_study.sh
     556891d 1 'mappo ippo'  (the on-policy columns), lf-report sweep=studies/readings paper=studies/paper_grid]
 report: results.md
+columns: [paper, respawn, narrow_view, respawn_narrow, prose_case3, iddpg, mappo, ippo]
+intro: Each column is one reading of what the paper leaves open (docs/spec.md#readings), MADDPG, the full protocol (45,000
+  episodes, 100,000 greedy steps)
+describe: {iddpg: the paper reading with decentralised critics, mappo: 'the paper reading trained by MAPPO (on-policy, centralised
+    values; its own protocol, README)', ippo: the paper reading trained by IPPO (MAPPO with each value seeing its own agent
+    only)}
 interim_looks:
 - cells: [narrow_view x case1, narrow_view x case3, respawn x case1, respawn x case2, respawn x case3, respawn x noncom, respawn_narrow
       x case1, respawn_narrow x case2, respawn_narrow x case3, respawn_narrow x noncom, iddpg x case1, iddpg x noncom]
-  what: '5 seeds trained and analysed, then topped up to 10 because a verdict''s p fell between 0.01 and 0.2 (optional stopping:
-    their p values are optimistic)'
+  what: 5 seeds trained and analysed, then 5 more because a verdict's p fell between 0.01 and 0.2
+  by_p: true
 - cells: [narrow_view x case2, narrow_view x noncom, prose_case3 x case3, iddpg x case2, iddpg x case3]
-  what: 5 seeds trained and analysed, then topped up to 10 (the top-up was decided independently of p)
-- cells: [paper x case1, paper x case2, paper x case3, paper x noncom, mappo x all four, ippo x all four]
-  what: one 10-seed run each, no interim look
+  what: 5 seeds trained and analysed, then 5 more, a top-up decided whatever the p
+  by_p: false
 cells:
 - reading: narrow_view
   reward: case1
