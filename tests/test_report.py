@@ -9,7 +9,17 @@ from PIL import Image
 from sweeps import synthetic_run
 
 from lf_torchrl.reporting.report import main, report
-from lf_torchrl.reporting.results import holm, mean_ci, rank, share_interval, sign_test, welch
+from lf_torchrl.reporting.results import (
+    holm,
+    load_runs,
+    mean_ci,
+    per_setting,
+    rank,
+    share_interval,
+    side_claims,
+    sign_test,
+    welch,
+)
 
 # captures per 100k steps and the leader's share of them, per (setting, seed)
 SWEEP = {
@@ -64,7 +74,11 @@ def test_claims_are_tested_not_asserted(sweep: Path) -> None:
     assert claims["case3 captures more than case2"]["holds"]
     # the sign test over seeds: 3 seeds of 3 above one half is p = 1/8, 2 of 2 is 1/4: too few seeds to hold
     assert claims["case1: most captures are the leader's"]["p"] == pytest.approx(1 / 8)
-    assert claims["case2: most captures are the followers'"]["p"] == pytest.approx(1 / 4)
+    # the followers' contrast: case 2's two shares above non-COM's two (1 split in C(4, 2)) and case 1's three (1 in
+    # C(5, 2)), exact rank tests, the larger p; their mere majority is a side figure (2 of 2 seeds: 1/4)
+    assert claims["case2: the followers' share is above non-COM's and case1's"]["p"] == pytest.approx(1 / 6)
+    table = per_setting(load_runs(sweep))
+    assert side_claims(table)[0]["p"] == pytest.approx(1 / 4) and "followers' majority" not in claims
     assert not claims["case1: most captures are the leader's"]["holds"]
     assert 0 < claims["case3 captures more than case1"]["p"] < 0.05
     ps = [c["p"] for c in claims.values()]

@@ -152,7 +152,8 @@ def test_borrowed_tests_are_repeats_outside_the_family_and_not_counted(tmp_path:
     assert not any(c["repeat"] for c in out["matrix"]["paper"]["claims"])
     text = (sweep / "results.md").read_text()
     assert "repeat (the paper column's)" in text
-    assert "| own claims that hold / own tests (Holm family) |" in text and "| 3 / 3 |" in text
+    assert "| own claims that hold / own tests (Holm within the column) |" in text and "| 3 / 3 |" in text
+    assert "| **own claims that hold, matrix-wide Holm** |" in text
 
 
 def test_a_column_trained_on_two_footings_is_named_mixed(tmp_path: Path) -> None:

@@ -14,8 +14,10 @@ from scipy import stats
 
 from lf_torchrl.algorithms import ALGORITHMS
 from lf_torchrl.config import READINGS_FOR_ONE_REWARD
+from lf_torchrl.reporting.inference import corrected, one_sided_bound
 from lf_torchrl.reporting.manifest import base_of, counts_events
 from lf_torchrl.reporting.results import (
+    ALPHA,
     SETTINGS,
     Run,
     claims,
@@ -44,18 +46,34 @@ def welch_diff(a: list[float], b: list[float]) -> tuple[float, float]:
 
 
 def effects(table: dict[str, dict]) -> list[tuple[float, float | tuple[float, float], str]]:
-    """Each claim's effect, in `report.claims` order: a capture difference with its 95% Welch half-width, or
-    the mean of the seeds' shares with its 95% bootstrap interval (low, high)."""
+    """Each claim's effect, in `report.claims` order: a capture difference with the lower bound of its one-sided
+    95% Welch interval, the mean of the seeds' leader shares with its 95% bootstrap interval (low, high), or the
+    followers' share contrast with its one-sided bound (low, NaN)."""
     cap = {s: table[s]["captures_per_100k"] for s in SETTINGS}
 
     def share(setting: str, who: str) -> tuple[float, tuple[float, float], str]:
         mean, low, high = share_interval(table[setting][f"{who}_share_per_seed"])
         return mean, (low, high), f"{who} share"
 
-    out = [(*welch_diff(cap[c], cap["noncom"]), "captures / 100k") for c in ("case1", "case2", "case3")]
-    out += [share("case1", "leader"), share("case2", "follower")]
-    out += [(*welch_diff(cap["case3"], cap[o]), "captures / 100k") for o in ("case1", "case2")]
+    def contrast() -> tuple[float, tuple[float, float], str]:  # the weaker of the two share differences
+        mine = table["case2"]["follower_share_per_seed"]
+        others = [table[o]["follower_share_per_seed"] for o in ("noncom", "case1")]
+        if not mine or not all(others):
+            return math.nan, (math.nan, math.nan), "follower share difference"
+        diff, low = min(one_sided_bound(mine, o) for o in others)
+        return diff, (low, math.nan), "follower share difference"
+
+    out = [(*capture_bound(cap[c], cap["noncom"]), "captures / 100k") for c in ("case1", "case2", "case3")]
+    out += [share("case1", "leader"), contrast()]
+    out += [(*capture_bound(cap["case3"], cap[o]), "captures / 100k") for o in ("case1", "case2")]
     return out
+
+
+def capture_bound(a: list[float], b: list[float]) -> tuple[float, float]:
+    """mean(a) - mean(b) and the lower bound of its one-sided 95% Welch interval (the claims are one-sided)."""
+    if len(a) < 2 or len(b) < 2:
+        return (float(np.mean(a) - np.mean(b)) if a and b else math.nan), math.nan
+    return one_sided_bound(a, b)
 
 
 def load_columns(sweep: Path, paper: Path | None = None, order: list[str] | None = None) -> dict[str, list[Run]]:
@@ -102,10 +120,27 @@ def footings(runs: list[Run]) -> dict[str, list[str]]:
     return dict(sorted(found.items()))
 
 
-def own_tests(col: dict) -> tuple[int, int]:
-    """(claims that hold after Holm, claims tested) among a column's own tests: repeats are not counted."""
+def own_tests(col: dict, key: str = "holds_holm") -> tuple[int, int]:
+    """(claims that hold by `key`, claims tested) among a column's own tests: repeats are not counted. `key`:
+    `holds_holm` (Holm within the column), `holds_matrix` (Holm over the matrix), `holds_bh` (BH over it)."""
     own = [c for c in col["claims"] if not c["repeat"] and not math.isnan(c["p"])]
-    return sum(c["holds_holm"] for c in own), len(own)
+    return sum(c[key] for c in own), len(own)
+
+
+def matrix_wide(tested: dict[str, dict]) -> dict[str, dict]:
+    """Every column's own tests as one family: Holm's family-wise correction (`p_holm_matrix`, `holds_matrix`)
+    and Benjamini-Hochberg's false discovery rate (`p_bh_matrix`, `holds_bh`) over the whole matrix."""
+    own = [c for col in tested.values() for c in col["claims"] if not c["repeat"] and not math.isnan(c["p"])]
+    for method, p_key, holds_key in (("holm", "p_holm_matrix", "holds_matrix"), ("bh", "p_bh_matrix", "holds_bh")):
+        for c, p in zip(own, corrected([c["p"] for c in own], method), strict=True):
+            c[p_key], c[holds_key] = p, bool(p < ALPHA)
+    for col in tested.values():
+        for c in col["claims"]:
+            c.setdefault("p_holm_matrix", math.nan)
+            c.setdefault("holds_matrix", False)
+            c.setdefault("p_bh_matrix", math.nan)
+            c.setdefault("holds_bh", False)
+    return tested
 
 
 def channel(runs: list[Run]) -> dict[str, dict[str, tuple[float, float] | None]]:

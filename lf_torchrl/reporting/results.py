@@ -18,6 +18,8 @@ import numpy as np
 import yaml
 from scipy import stats
 
+from lf_torchrl.reporting.inference import rank_test
+
 SETTINGS = ("case1", "case2", "case3", "noncom")
 STEPS = 100_000  # captures are reported per 100,000 steps, as in the paper
 ALPHA = 0.05
@@ -140,11 +142,9 @@ def welch(a: list[float], b: list[float], greater: bool = True) -> tuple[float, 
 
 
 def rank(a: list[float], b: list[float]) -> float:
-    """One-sided Mann-Whitney U p-value that a tends to exceed b (exact for small samples): the rank test
+    """One-sided Mann-Whitney U p-value that a tends to exceed b, exact (`inference.rank_test`): the rank test
     beside Welch, robust to a seed far from the rest."""
-    if len(a) < 2 or len(b) < 2:
-        return math.nan
-    return float(stats.mannwhitneyu(a, b, alternative="greater").pvalue)
+    return rank_test(a, b)[0]
 
 
 def sign_test(shares: list[float], threshold: float = 0.5) -> tuple[float, bool]:
@@ -186,10 +186,16 @@ def holm(pvalues: list[float]) -> list[float]:
     return adjusted
 
 
+FOLLOWERS_CONTRAST = "case2: the followers' share is above non-COM's and case1's"
+FOLLOWERS_MAJORITY = "case2: most captures are the followers'"  # a side figure: with 3 followers it can hardly fail
+
+
 def claims(table: dict[str, dict]) -> list[dict]:
     """The paper's claims (V-C), each with its test over seeds and the settings it reads. Captures: Welch's
-    t, one-sided, with the Mann-Whitney rank test's p beside it (`p_rank`); shares: the exact sign test.
-    Holm's correction runs over the claims given (`holm_over`)."""
+    t, one-sided, with the exact Mann-Whitney rank test's p beside it (`p_rank`); the leader's share in case 1:
+    the exact sign test; the followers' claim in case 2 as a contrast that can fail: their share in case 2 above
+    their share in non-COM and in case 1 (both, exact rank tests over seeds: the larger p). Holm's correction
+    runs over the claims given (`holm_over`); the followers' majority (`side_claims`) is not among them."""
 
     def captures(a: str, b: str, name: str) -> dict:
         x, y = table[a]["captures_per_100k"], table[b]["captures_per_100k"]
@@ -202,11 +208,23 @@ def claims(table: dict[str, dict]) -> list[dict]:
         return {"claim": name, "test": f"sign test, {who} share > 0.5", "settings": (setting,), "p": p,
                 "holds": holds, "p_rank": math.nan}  # fmt: skip
 
+    def contrast(name: str) -> dict:
+        mine = table["case2"]["follower_share_per_seed"]
+        p = max(rank(mine, table[other]["follower_share_per_seed"]) for other in ("noncom", "case1"))
+        return {"claim": name, "test": "Mann-Whitney U, exact, vs each", "settings": ("case2", "noncom", "case1"),
+                "p": p, "holds": bool(p < ALPHA), "p_rank": p}  # fmt: skip
+
     out = [captures(case, "noncom", f"{case} captures more than non-COM") for case in ("case1", "case2", "case3")]
     out.append(share("case1", "leader", "case1: most captures are the leader's"))
-    out.append(share("case2", "follower", "case2: most captures are the followers'"))
+    out.append(contrast(FOLLOWERS_CONTRAST))
     out += [captures("case3", other, f"case3 captures more than {other}") for other in ("case1", "case2")]
     return holm_over(out, [True] * len(out))
+
+
+def side_claims(table: dict[str, dict]) -> list[dict]:
+    """Claims reported beside the family, not in it: the followers' majority of case 2's captures (sign test)."""
+    p, holds = sign_test(table["case2"]["follower_share_per_seed"])
+    return [{"claim": FOLLOWERS_MAJORITY, "test": "sign test, follower share > 0.5", "p": p, "holds": holds}]
 
 
 def holm_over(tested: list[dict], family: list[bool]) -> list[dict]:

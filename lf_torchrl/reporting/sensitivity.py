@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from lf_torchrl.reporting.inference import iqm, probability_of_improvement, stratified_bootstrap
 from lf_torchrl.reporting.manifest import Manifest, counts_events, load
 from lf_torchrl.reporting.readings import (
     against_base,
@@ -26,10 +27,11 @@ from lf_torchrl.reporting.readings import (
     grid_against_itself,
     load_columns,
     matrix,
+    matrix_wide,
     own_tests,
     welch_rows,
 )
-from lf_torchrl.reporting.results import SETTINGS, Run, load_runs, mean_ci, per_setting
+from lf_torchrl.reporting.results import SETTINGS, Run, load_runs, mean_ci, per_setting, side_claims
 
 
 def _cell(c: dict) -> str:
@@ -38,12 +40,16 @@ def _cell(c: dict) -> str:
     if c["repeat"]:
         return "repeat (the paper column's)"
     verdict = "**yes**" if c["holds_holm"] else "no"
-    if c["unit"] == "captures / 100k":
-        effect = f"{c['effect']:+,.0f}" + ("" if math.isnan(c["effect_ci"]) else f" ± {c['effect_ci']:,.0f}")
+    if c["unit"] == "captures / 100k":  # one-sided claims: the one-sided bound
+        effect = f"{c['effect']:+,.0f}" + ("" if math.isnan(c["effect_ci"]) else f", ≥ {c['effect_ci']:+,.0f}")
+    elif c["unit"] == "follower share difference":
+        low = c["effect_ci"][0]
+        effect = f"{c['effect']:+.3f}" + ("" if math.isnan(low) else f", ≥ {low:+.3f}")
     else:
         low, high = c["effect_ci"]
         effect = f"{c['effect']:.3f}" + ("" if math.isnan(low) else f" [{low:.3f}, {high:.3f}]")
-    return f"{verdict} (p {c['p_holm']:.2g}; {effect})"
+    matrix_wide = "yes" if c["holds_matrix"] else "no"
+    return f"{verdict} (p {c['p_holm']:.2g}; {effect}; matrix-wide: {matrix_wide}, p {c['p_holm_matrix']:.2g})"
 
 
 def _row(column: str) -> str:
@@ -56,7 +62,7 @@ def results_md(
     """results.md but its last section (`grid_md`): one section a function, in the order they appear."""
     cols = list(tested)
     lines = _intro(sweep, cols, m) + _claims_matrix(tested, cols, m) + _by_rank(tested, cols)
-    lines += _footing(tested, cols)
+    lines += _aggregates(tested, cols) + _footing(tested, cols)
     lines += _captures(tested, cols) + _against_base(vs_base) + _channel(columns, cols)
     lines += _missing(columns, tested, cols)
     return "\n".join(lines)
@@ -102,8 +108,36 @@ def _claims_matrix(tested: dict[str, dict], cols: list[str], m: Manifest) -> lis
         lines.append(f"| {claim['claim']} | " + " | ".join(_cell(tested[c]["claims"][i]) for c in cols) + " |")
     counts = (own_tests(tested[c]) for c in cols)
     lines.append(
-        "| own claims that hold / own tests (Holm family) | " + " | ".join(f"{h} / {n}" for h, n in counts) + " |"
+        "| own claims that hold / own tests (Holm within the column) | "
+        + " | ".join(f"{h} / {n}" for h, n in counts)
+        + " |"
     )
+    wide = [own_tests(tested[c], key="holds_matrix") for c in cols]
+    lines.append("| **own claims that hold, matrix-wide Holm** | " + " | ".join(f"{h} / {n}" for h, n in wide) + " |")
+    bh = [own_tests(tested[c], key="holds_bh") for c in cols]
+    lines.append(
+        "| own claims that hold, matrix-wide Benjamini-Hochberg (FDR) | "
+        + " | ".join(f"{h} / {n}" for h, n in bh)
+        + " |"
+    )
+    total = sum(n for _, n in wide)
+    lines += [
+        "",
+        f"The headline counts are the matrix-wide Holm's, over all {total} own tests of the matrix: "
+        f"{sum(h for h, _ in wide)} hold (within each column: {sum(own_tests(tested[c])[0] for c in cols)}; "
+        f"with Benjamini-Hochberg's false discovery rate over the matrix: {sum(h for h, _ in bh)}).",
+        "Capture effects: the difference with the lower bound of its one-sided 95% Welch interval (the claims are "
+        "one-sided); the followers' contrast: the smaller of the two share differences with its one-sided bound. "
+        "The followers' claim in case 2 is tested as a contrast that can fail (their share in case 2 above their "
+        "share in non-COM and in case 1, exact rank tests over seeds); their majority is a side figure below.",
+    ]
+    side = [side_claims(tested[c]["table"])[0] for c in cols]
+    lines += [
+        "",
+        f"| side figure: {side[0]['claim']} (sign test) | "
+        + " | ".join("n/a" if math.isnan(s["p"]) else f"{'yes' if s['holds'] else 'no'} (p {s['p']:.2g})" for s in side)
+        + " |",
+    ]
     lines += ["", "Seeds per setting (case1 / case2 / case3 / non-COM):", ""]
     for c in cols:
         seeds = " / ".join(str(len(tested[c]["table"][s]["seeds"])) for s in SETTINGS)
@@ -142,8 +176,8 @@ def _history(m: Manifest) -> list[str]:
 def _by_rank(tested: dict[str, dict], cols: list[str]) -> list[str]:
     lines = ["", "## The capture claims by rank (robustness)", ""]
     lines += [
-        "One-sided Mann-Whitney U p over seeds (exact), raw, with Welch's raw p in brackets: a verdict that "
-        "rests on one far seed shows here as a rank p well above Welch's.",
+        "One-sided Mann-Whitney U p over seeds, exact (by enumeration where seeds tie), raw, with Welch's raw p in "
+        "brackets: a verdict that rests on one far seed shows here as a rank p well above Welch's.",
         "",
         "| claim | " + " | ".join(cols) + " |",
         "| --- |" + " --- |" * len(cols),
@@ -156,6 +190,45 @@ def _by_rank(tested: dict[str, dict], cols: list[str]) -> list[str]:
             x = tested[c]["claims"][i]
             cells.append("n/a" if math.isnan(x["p"]) else f"{x['p_rank']:.2g} ({x['p']:.2g})")
         lines.append(f"| {claim['claim']} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def _aggregates(tested: dict[str, dict], cols: list[str]) -> list[str]:
+    """Per column, as Agarwal et al. (2021) report: the interquartile mean of captures per setting, with a 95%
+    bootstrap interval over seeds, and for each capture claim the probability that a seed of the first setting
+    out-captures a seed of the second, with a stratified bootstrap interval."""
+    lines = ["", "## Aggregates (interquartile mean, probability of improvement)", ""]
+    lines += [
+        "Interquartile mean of captures per 100k steps over seeds [95% bootstrap interval], and for each capture "
+        "claim P(a seed of the first setting captures more than a seed of the second) [95% stratified bootstrap "
+        "interval, seeds resampled within each setting].",
+        "",
+        "| | " + " | ".join(cols) + " |",
+        "| --- |" + " --- |" * len(cols),
+    ]
+    for s in SETTINGS:
+        cells = []
+        for c in cols:
+            values = tested[c]["table"][s]["captures_per_100k"]
+            if len(values) < 2:
+                cells.append("n/a")
+                continue
+            point, low, high = stratified_bootstrap([values], lambda x: iqm(x[0]))
+            cells.append(f"{point:,.0f} [{low:,.0f}, {high:,.0f}]")
+        lines.append(f"| IQM {s} | " + " | ".join(cells) + " |")
+    for claim in tested[cols[0]]["claims"]:
+        if claim["unit"] != "captures / 100k":
+            continue
+        a, b = claim["settings"]
+        cells = []
+        for c in cols:
+            x, y = (tested[c]["table"][k]["captures_per_100k"] for k in (a, b))
+            if len(x) < 2 or len(y) < 2:
+                cells.append("n/a")
+                continue
+            point, low, high = stratified_bootstrap([x, y], lambda s: probability_of_improvement(s[0], s[1]))
+            cells.append(f"{point:.2f} [{low:.2f}, {high:.2f}]")
+        lines.append(f"| P({a} > {b}) | " + " | ".join(cells) + " |")
     return lines
 
 
@@ -295,7 +368,7 @@ def sensitivity_report(sweep: Path, paper: Path | None = None) -> dict[str, dict
     columns = load_columns(sweep, paper, m.columns)
     if not columns:
         raise FileNotFoundError(f"sweep={sweep}: no run dir (with a config.yaml) under it")
-    tested = matrix(columns)
+    tested = matrix_wide(matrix(columns))
     fig_readings(tested, sweep / "fig_readings.png")
     vs_base = against_base(tested)
     vs_grid = grid_against_itself(tested, columns, paper)
