@@ -186,6 +186,7 @@ class ReportArgs:
     algo: str = "maddpg"  # the algorithm a one-reading report is of
     paper: str | None = None  # the paper reading's sweep, where a study of readings has no paper column
     against: str | None = None  # the same settings trained another way: per-setting differences
+    replication: str | None = None  # a study whose manifest names trainings of the same columns
     readme: str | None = None  # a README whose results block to write from `grid`
     grid: str = "studies/paper_grid"  # with readme: the grid the block reports
 
@@ -194,6 +195,16 @@ class ReportArgs:
 def main(argv: list[str] | None = None) -> None:
     """`lf-report sweep=<dir> [algo=maddpg]`, or over several readings `lf-report sweep=<dir> [paper=<dir>]`."""
     a, _ = parse_args(argv, ReportArgs, "lf-report")
+    if a.replication is not None:
+        from lf_torchrl.reporting.replication import replication_report
+
+        for column, out in replication_report(Path(a.replication)).items():
+            told = [c for c in out["claims"] if len(c["own"]) > 1]
+            print(
+                f"{column}: {sum(c['replicates'] for c in told)} of {len(told)} capture claims replicate",
+                file=sys.stderr,
+            )
+        return
     if a.readme is not None:
         from lf_torchrl.reporting.readme import write_readme
 

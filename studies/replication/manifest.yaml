@@ -24,3 +24,13 @@ cells:  # one 10-seed population a cell, one process, threads=1; the footing eac
   - {column: mappo, reward: case3}
 footing: {machine: 2-core AMD EPYC (AVX2, bf16 emulated), maddpg: n3 fp32, mappo: n3 fp32, matmuls: MKL path 5}
 interim_looks: []  # every look at a cell's results before all its seeds were in; none so far
+trainings:  # each column's trainings, each a stratum of the replication table (lf-report replication=studies/replication)
+  paper:
+    - {name: grid, sweep: studies/paper_grid, algo: maddpg}
+    - {name: retrained, sweep: studies/readings/paper, algo: maddpg}
+    - {name: replicate, sweep: studies/replication/runs, algo: maddpg}
+    - {name: round checks, sweep: [studies/round_checks/round_check, studies/round_checks/round_check_mkl, studies/round_checks/round_check_n2, studies/round_checks/round_check_n3], algo: maddpg, settings: [case2]}
+  mappo:
+    - {name: study, sweep: studies/readings/paper, algo: mappo}
+    - {name: replicate, sweep: studies/replication/runs, algo: mappo}
+    - {name: round check, sweep: studies/round_checks/round_check_n3_mappo, algo: mappo, settings: [case2]}

@@ -1,0 +1,160 @@
+"""`lf-report replication=<study>`: the same column trained several times, each training a stratum.
+
+The study's manifest names, per column, its trainings (`trainings: {<column>: [{name, sweep, algo, settings}]}`,
+sweeps relative to the repository root or absolute). For each setting: every training's seeds, mean and 95%
+interval, the between-training variance against the within-training (seed) variance and the F test that the
+trainings differ; over the settings, a test of training x setting. For each claim: each training's own verdict,
+and whether it **replicates**: it holds on the pooled seeds with training as a stratum (Holm over the column's
+claims) and its effect has the same sign in every training (`inference.replicates`). Written to
+`<study>/results.md`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+from lf_torchrl.reporting import inference as inf
+from lf_torchrl.reporting.results import ALPHA, SETTINGS, load_runs, mean_ci, per_setting, welch
+
+CAPTURE_CLAIMS = [
+    ("case1", "noncom"),
+    ("case2", "noncom"),
+    ("case3", "noncom"),
+    ("case3", "case1"),
+    ("case3", "case2"),
+]
+
+
+@dataclass
+class Training:
+    name: str
+    table: dict[str, dict]  # per_setting's table of its runs
+    settings: tuple[str, ...]  # the settings it trained
+
+
+def load_trainings(study: Path, root: Path) -> dict[str, list[Training]]:
+    """The manifest's trainings of each column, their runs loaded (finished and evaluated ones only)."""
+    path = study / "manifest.yaml"
+    trainings = (yaml.safe_load(path.read_text()) or {}).get("trainings") if path.is_file() else None
+    if not trainings:
+        raise ValueError(f"{path}: no trainings (trainings: {{<column>: [{{name, sweep, algo}}]}})")
+    out: dict[str, list[Training]] = {}
+    for column, entries in trainings.items():
+        for e in entries:
+            try:
+                sweeps, algo = e["sweep"], e["algo"]
+            except (KeyError, TypeError):
+                raise ValueError(f"{path}: trainings.{column}: each needs a sweep and an algo, got {e!r}") from None
+            runs = []
+            for sweep in [sweeps] if isinstance(sweeps, str) else sweeps:
+                where = Path(sweep) if Path(sweep).is_absolute() else root / sweep
+                if not where.is_dir():
+                    raise FileNotFoundError(f"{path}: trainings.{column}.{e.get('name')}: no dir {where}")
+                runs += [r for r in load_runs(where, algo) if r.reading == "paper"]
+            table = per_setting([r for r in runs if r.eval is not None])
+            wanted = tuple(e.get("settings") or SETTINGS)
+            trained = tuple(s for s in wanted if table[s]["seeds"])
+            out.setdefault(column, []).append(Training(e.get("name", sweep), table, trained))
+    return out
+
+
+def setting_rows(trainings: list[Training], setting: str) -> dict:
+    """Each training's captures in `setting`, and their variance components over trainings."""
+    groups = [(t.name, t.table[setting]["captures_per_100k"]) for t in trainings if setting in t.settings]
+    rows = [{"training": n, "seeds": len(v), "mean_ci": mean_ci(v)} for n, v in groups]
+    components = inf.variance_components([v for _, v in groups]) if len(groups) > 1 else None
+    return {"rows": rows, "components": components}
+
+
+def claim_rows(trainings: list[Training]) -> list[dict]:
+    """Per capture claim: each training's own one-sided Welch verdict, and the pooled stratified test."""
+    out = []
+    for a, b in CAPTURE_CLAIMS:
+        having = [t for t in trainings if a in t.settings and b in t.settings]
+        own = [(t.name, *welch(t.table[a]["captures_per_100k"], t.table[b]["captures_per_100k"])) for t in having]
+        pairs = [(t.table[a]["captures_per_100k"], t.table[b]["captures_per_100k"]) for t in having]
+        pooled = inf.stratified_difference(pairs) if pairs else None
+        out.append({"claim": f"{a} captures more than {b.replace('noncom', 'non-COM')}", "own": own, "pooled": pooled})
+    adjusted = inf.corrected([c["pooled"]["p"] if c["pooled"] else math.nan for c in out], "holm")
+    for c, p in zip(out, adjusted, strict=True):
+        c["p_holm"] = p
+        c["replicates"] = bool(c["pooled"] and len(c["own"]) > 1 and p < ALPHA and c["pooled"]["same_sign"])
+    return out
+
+
+def interaction(trainings: list[Training]) -> dict | None:
+    """Training x setting over the trainings that trained every setting (None with fewer than two)."""
+    full = [t for t in trainings if set(t.settings) == set(SETTINGS)]
+    if len(full) < 2:
+        return None
+    return inf.interaction_test({(t.name, s): t.table[s]["captures_per_100k"] for t in full for s in SETTINGS})
+
+
+def replication_report(study: Path, root: Path | None = None) -> dict:
+    """Write `<study>/results.md` from the manifest's trainings; returns what it wrote, by column."""
+    root = root or Path.cwd()
+    columns = load_trainings(study, root)
+    out = {}
+    lines = [
+        f"# Replication: `{study}`",
+        "",
+        "Each column's trainings are the same configs trained again (new seeds, another commit, precision or "
+        "machine: each training's footing is in its runs). A claim **replicates** when it holds on the pooled "
+        f"seeds with training as a stratum (inverse-variance weighted, one-sided z, Holm over the column's claims, "
+        f"alpha {ALPHA}) and its effect has the same sign in every training; each training's own verdict (Welch, "
+        "one-sided) is beside it. Captures per 100,000 greedy steps.",
+        "",
+    ]
+    for column, trainings in columns.items():
+        per_setting_rows = {s: setting_rows(trainings, s) for s in SETTINGS}
+        claims = claim_rows(trainings)
+        crossed = interaction(trainings)
+        out[column] = {"settings": per_setting_rows, "claims": claims, "interaction": crossed}
+        lines += [f"## {column}", "", "| setting | training | seeds | mean ± 95% CI |", "| --- | --- | --- | --- |"]
+        for s in SETTINGS:
+            for r in per_setting_rows[s]["rows"]:
+                mean, ci = r["mean_ci"]
+                lines.append(f"| {s} | {r['training']} | {r['seeds']} | {mean:,.0f} ± {ci:,.0f} |")
+        lines += [
+            "",
+            "| setting | between-training variance | within-training (seed) variance | trainings differ (F, p) |",
+        ]
+        lines += ["| --- | --- | --- | --- |"]
+        for s in SETTINGS:
+            c = per_setting_rows[s]["components"]
+            if c is None:
+                lines.append(f"| {s} | - | - | one training |")
+                continue
+            lines.append(f"| {s} | {c['between']:,.0f} | {c['within']:,.0f} | F {c['f']:.2f}, p {c['p']:.2g} |")
+        if crossed is None:
+            lines += ["", "Training x setting: fewer than two trainings of every setting."]
+        else:
+            lines += [
+                "",
+                f"Training x setting (trainings of all four settings): F {crossed['f']:.2f} on {crossed['df'][0]} and "
+                f"{crossed['df'][1]} df, p {crossed['p']:.2g}.",
+            ]
+        head = "| claim | each training's own verdict (one-sided p) | pooled difference (one-sided z p, Holm) |"
+        lines += ["", head + " replicates |"]
+        lines += ["| --- | --- | --- | --- |"]
+        for c in claims:
+            own = "; ".join(f"{n}: {'yes' if h else 'no'} ({p:.2g})" for n, p, h in c["own"]) or "-"
+            pooled = c["pooled"]
+            pooled_txt = (
+                "-" if pooled is None else f"{pooled['diff']:+,.0f} (p {pooled['p']:.2g}, Holm {c['p_holm']:.2g})"
+            )
+            verdict = "**yes**" if c["replicates"] else "no" if len(c["own"]) > 1 else "one training"
+            lines.append(f"| {c['claim']} | {own} | {pooled_txt} | {verdict} |")
+        counted = [c for c in claims if len(c["own"]) > 1]
+        lines += [
+            "",
+            f"{sum(c['replicates'] for c in counted)} of the {len(counted)} capture claims tested in more than one "
+            f"training replicate in the {column} column.",
+            "",
+        ]
+    (study / "results.md").write_text("\n".join(lines))
+    return out
