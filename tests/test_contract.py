@@ -1,0 +1,98 @@
+"""The algorithm contract, over every registered algorithm: a new one is tested the moment it registers.
+
+Each: builds over the game; a seed's state round-trips; a 2-seed population trains what two single runs train; a
+run stopped and resumed is bit-identical; its team ships as a policy file that plays as the run does; a bad value
+of its config is refused before any work, naming the key."""
+
+import pytest
+import torch
+
+from lf_torchrl.algorithms import ALGORITHMS
+from lf_torchrl.env.leader_follower import LeaderFollowerEnv
+from lf_torchrl.evaluation import evaluate
+from lf_torchrl.evaluation.captures import capture_stats
+from lf_torchrl.evaluation.policies import load_trained
+from lf_torchrl.training import checkpoint
+from lf_torchrl.training.build import build
+from lf_torchrl.training.loop import run
+from runs import assert_reordered, metric_rows, tiny_cfg
+
+NAMES = sorted(ALGORITHMS)
+
+
+def cfg_of(name: str, *overrides: str):
+    return tiny_cfg(f"algo={name}", *overrides)
+
+
+def tensors(state: dict) -> dict[str, torch.Tensor]:
+    """Every tensor of a nested state, by its path."""
+    out = {}
+    for k, v in state.items():
+        if isinstance(v, torch.Tensor):
+            out[k] = v
+        elif isinstance(v, dict):
+            out.update({f"{k}.{kk}": vv for kk, vv in tensors(v).items()})
+    return out
+
+
+def test_the_registry_holds_every_algorithm_module() -> None:
+    assert {"maddpg", "iddpg", "mappo", "ippo"} <= set(ALGORITHMS)
+    for name, cls in ALGORITHMS.items():
+        assert cls.name == name and isinstance(cls.off_policy, bool) and cls.numerics >= 1
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_it_builds_and_a_seeds_state_round_trips(name: str) -> None:
+    parts = build(cfg_of(name, "experiment.seeds=2"))
+    algo = parts.algorithm
+    assert len(algo.generators) == 2 and (len(parts.buffers) == 2) == algo.off_policy
+    states = [algo.state(0), algo.state(1)]
+    other = build(cfg_of(name, "experiment.seeds=2", "seed=5")).algorithm  # other weights, then loaded
+    other.load_states(states)
+    for m in (0, 1):
+        a, b = tensors(states[m]), tensors(other.state(m))
+        assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    assert not all(torch.equal(tensors(states[0])[k], tensors(states[1])[k]) for k in tensors(states[0]))
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_a_population_trains_what_its_seeds_train_alone(name: str, tmp_path) -> None:
+    run(cfg_of(name, "experiment.seeds=2"), tmp_path / "pop" / "r_seed0")
+    for seed in (0, 1):
+        run(cfg_of(name, f"seed={seed}"), tmp_path / f"alone{seed}")
+        together = checkpoint.load(tmp_path / "pop" / f"r_seed{seed}" / checkpoint.CHECKPOINT)
+        alone = checkpoint.load(tmp_path / f"alone{seed}" / checkpoint.CHECKPOINT)
+        lr = max(v for k, v in together["config"]["algo"].items() if k.startswith("lr") and isinstance(v, float))
+        weights = ALGORITHMS[name].actor_weights
+        assert_reordered(weights(alone), weights(together), lr)
+        assert len(metric_rows(tmp_path / f"alone{seed}")) == len(metric_rows(tmp_path / "pop" / f"r_seed{seed}"))
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_a_stopped_run_resumes_bit_identical(name: str, tmp_path) -> None:
+    run(cfg_of(name, "experiment.save_buffer=true"), tmp_path / "straight")
+    run(cfg_of(name, "experiment.save_buffer=true", "experiment.stop_after_batches=4"), tmp_path / "cut")
+    run(cfg_of(name, "experiment.save_buffer=true", "resume=auto"), tmp_path / "cut")
+    a = tensors(checkpoint.load(tmp_path / "straight" / checkpoint.CHECKPOINT))
+    b = tensors(checkpoint.load(tmp_path / "cut" / checkpoint.CHECKPOINT))
+    learned = [k for k in a if not k.startswith(("rng", "env", "buffer"))]
+    assert learned and all(torch.equal(a[k], b[k]) for k in learned)
+    assert metric_rows(tmp_path / "straight") == metric_rows(tmp_path / "cut")
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_its_team_ships_as_a_policy_file_and_plays_as_the_run(name: str, tmp_path) -> None:
+    run(cfg_of(name), tmp_path / "run")
+    evaluate.main([f"run={tmp_path / 'run'}", f"export={tmp_path / 'team.pt'}"])
+    stats = []
+    for source in (tmp_path / "run", tmp_path / "team.pt"):
+        cfg, _, trained = load_trained(source, "test")
+        stats.append(capture_stats(trained.policy, LeaderFollowerEnv(cfg.env, cfg.reward, 0, num_envs=8, seed=3), 3))
+    assert stats[0] == stats[1]
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_a_bad_value_is_refused_naming_the_key(name: str, tmp_path) -> None:
+    with pytest.raises(ValueError, match=r"algo\.precision='fp16'"):
+        run(cfg_of(name, "algo.precision=fp16"), tmp_path / "bad")
+    assert not (tmp_path / "bad" / "metrics.csv").exists()
