@@ -246,6 +246,25 @@ class AnalyzeArgs:
     sweep: str | None = None  # every finished run under it
     games: int = 1000
     threads: int = 0  # torch threads (0: torch's default, every core); 1 beside a training
+    card: str = "off"  # the channel card (evaluation/channel.py) -> channel_card.json: off, also, or only
+
+
+def write_card(run_dir: Path, games: int, seed: int, overrides: dict | None = None) -> dict:
+    """The channel card of a run's or a policy file's team, written to `channel_card.json` beside its results."""
+
+    from lf_torchrl.evaluation.channel import card
+
+    cfg, _, trained = load_trained(run_dir, "lf-analyze", overrides)
+    env = LeaderFollowerEnv(cfg.env, cfg.reward, 0, num_envs=games, device=cfg.device, seed=seed)
+    out = {
+        "run": str(run_dir),
+        "reward": cfg.reward.name,
+        "algo": cfg.algo.name,
+        "seed": cfg.seed,
+        **card(trained.policy, env, seed),
+    }
+    output_path(run_dir, "channel_card.json", overrides).write_text(json.dumps(out, indent=2) + "\n")
+    return out
 
 
 @user_errors("lf-analyze")
@@ -263,7 +282,19 @@ def main(argv: list[str] | None = None) -> None:
     runs = [Path(a.run)] if a.run is not None else finished_runs(Path(a.sweep), "lf-analyze")
     if not runs:
         raise FileNotFoundError(f"sweep={a.sweep}: no finished run (summary.json and checkpoint.pt) under it")
+    if a.card not in ("off", "also", "only"):
+        raise ValueError(f"card={a.card!r} is not allowed: off, also (beside analysis.json) or only")
     for run_dir in runs:
+        if a.card != "off":
+            c = write_card(run_dir, a.games, EVAL_SEED, overrides)
+            print(
+                f"{run_dir}: card: speaker {c['speaker_consistency']['bits']:.3f} bits, signalling "
+                f"{c['signalling_bearing']['bits']:.3f}, coordination {c['coordination']['bits']:.3f}, listening "
+                f"{c['listening']:.3f}, influence {c['influence']:.3f}",
+                file=sys.stderr,
+            )
+            if a.card == "only":
+                continue
         res = analyze_run(run_dir, a.games, EVAL_SEED, overrides)
         info = res["information"]
         print(

@@ -1,0 +1,146 @@
+"""The channel card of a trained team: does a command mean anything, and does anyone listen?
+
+The measures of the emergent-communication literature (Lowe et al. 2019, "On the pitfalls of measuring emergent
+communication"; Jaques et al. 2019), from greedy episodes of the team:
+
+- speaker consistency: I(command sent; the leader's own force direction);
+- positive signalling: I(command; what the leader sees that the followers do not): the prey's bearing from each
+  follower, and whether that follower sees it;
+- instantaneous coordination: I(command at t; each follower's force direction at t+1);
+- positive listening and causal influence, at the policy level: hold each visited state fixed and feed each
+  follower's actor every one of the seven commands. Listening is the mean spread of its force across commands
+  (the mean distance between the forces two commands give), influence the mean distance of the force under a
+  command from the mean force over commands. Both read the actor alone, so the command's physical push, which
+  the capture interventions of `lf-analyze` mix in, plays no part.
+
+Every information estimate is in bits, Miller-Madow bias-corrected, beside a permutation null (the same estimate
+with the command shuffled over the samples); listening and influence beside the same measures with the
+followers' observations given the command they heard, which is zero by construction for a deaf team.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from lf_torchrl.env.leader_follower import N_COMMANDS, LeaderFollowerEnv
+from lf_torchrl.evaluation.analysis import direction_bin
+from lf_torchrl.evaluation.captures import greedy_rollout
+
+
+def entropy_mm(counts: np.ndarray) -> float:
+    """Miller-Madow entropy in bits from counts: the plug-in estimate plus (occupied bins - 1) / (2 N ln 2)."""
+    counts = counts[counts > 0].astype(float)
+    n = counts.sum()
+    if n == 0:
+        return 0.0
+    p = counts / n
+    return float(-(p * np.log2(p)).sum() + (len(counts) - 1) / (2 * n * math.log(2)))
+
+
+def information(x: np.ndarray, y: np.ndarray) -> float:
+    """I(X; Y) in bits from paired discrete samples, each entropy Miller-Madow corrected (clipped at 0)."""
+    x, y = np.asarray(x).ravel(), np.asarray(y).ravel()
+    if x.size == 0:
+        return 0.0
+    _, xi = np.unique(x, return_inverse=True)
+    _, yi = np.unique(y, return_inverse=True)
+    joint = np.zeros((xi.max() + 1, yi.max() + 1))
+    np.add.at(joint, (xi, yi), 1.0)
+    mi = entropy_mm(joint.sum(1)) + entropy_mm(joint.sum(0)) - entropy_mm(joint.ravel())
+    return max(0.0, mi)
+
+
+def with_null(x: np.ndarray, y: np.ndarray, shuffles: int = 100, seed: int = 0) -> dict[str, float]:
+    """`information(x, y)`, the mean and 95th percentile of its permutation null (x shuffled), and the p of the
+    estimate under that null (with the +1 that keeps it above 0)."""
+    rng = np.random.default_rng(seed)
+    x, y = np.asarray(x).ravel(), np.asarray(y).ravel()
+    got = information(x, y)
+    null = np.array([information(rng.permutation(x), y) for _ in range(shuffles)])
+    return {
+        "bits": got,
+        "null_mean": float(null.mean()),
+        "null_95": float(np.quantile(null, 0.95)),
+        "p": float((1 + (null >= got).sum()) / (1 + shuffles)),
+    }
+
+
+@dataclass
+class Episodes:
+    """What the card reads of greedy episodes: [T, B] time first."""
+
+    sent: np.ndarray  # [T, B] command the leader sends
+    leader_dir: np.ndarray  # [T, B] direction bin of the leader's force
+    follower_dir: np.ndarray  # [T, B, n] direction bins of the followers' forces
+    prey_bearing: np.ndarray  # [T, B, n] direction bin of the prey from each follower
+    sees: np.ndarray  # [T, B, n] whether each follower sees the prey
+    states: TensorDictBase  # the visited states, flat [T * B]
+
+
+def episodes(policy: TensorDictModuleBase, env: LeaderFollowerEnv, seed: int) -> Episodes:
+    """One greedy episode of every game of `env` (a COM setting), kept for the card."""
+    if not env.commands:
+        raise ValueError(f"reward={env.reward_cfg.name}: non-COM has no commands to read")
+    td = greedy_rollout(policy, env, seed).transpose(0, 1).contiguous()  # [T, B]
+    followers, prey = td["followers", "position"], td["prey_position"]
+    return Episodes(
+        sent=td["leader", "command"][:, :, 0].argmax(-1).cpu().numpy(),
+        leader_dir=direction_bin(td["leader", "action"][:, :, 0].clamp(-1, 1).cpu().numpy()),
+        follower_dir=direction_bin(td["followers", "action"].clamp(-1, 1).cpu().numpy()),
+        prey_bearing=direction_bin((prey.unsqueeze(2) - followers).cpu().numpy()),
+        sees=(td["followers", "observation"][..., env.observation_layout("followers")["prey_visible"]][..., 0] > 0)
+        .cpu()
+        .numpy(),
+        states=td.flatten(0, 1).select(*policy.in_keys),
+    )
+
+
+def forces_under_each_command(
+    policy: TensorDictModuleBase, states: TensorDictBase, command_slice: slice
+) -> torch.Tensor:
+    """The followers' greedy forces with every follower told each command in turn: [7, N, n, 2]."""
+    out = []
+    with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+        for c in range(N_COMMANDS):
+            td = states.clone()
+            obs = td.get(("followers", "observation")).clone()
+            obs[..., command_slice] = 0.0
+            obs[..., command_slice.start + c] = 1.0
+            td.set(("followers", "observation"), obs)
+            out.append(policy(td).get(("followers", "action")).clamp(-1, 1))
+    return torch.stack(out)
+
+
+def listening(forces: torch.Tensor) -> dict[str, float]:
+    """From forces under each command [7, N, n, 2]: the mean distance between two commands' forces (listening)
+    and the mean distance of a command's force from the mean over commands (causal influence)."""
+    pairwise = torch.cdist(forces.permute(1, 2, 0, 3), forces.permute(1, 2, 0, 3))  # [N, n, 7, 7]
+    k = forces.shape[0]
+    spread = pairwise.sum((-1, -2)) / (k * (k - 1))
+    influence = (forces - forces.mean(0, keepdim=True)).norm(dim=-1).mean(0)  # [N, n]
+    return {"listening": float(spread.mean()), "influence": float(influence.mean())}
+
+
+def card(policy: TensorDictModuleBase, env: LeaderFollowerEnv, seed: int, shuffles: int = 100) -> dict:
+    """The channel card of the team `policy` in `env`'s games (one greedy episode of each, from `seed`)."""
+    ep = episodes(policy, env, seed)
+    n = ep.follower_dir.shape[-1]
+    sent_each = np.repeat(ep.sent[..., None], n, -1)  # [T, B, n]: the command every follower hears
+    out = {
+        "speaker_consistency": with_null(ep.sent, ep.leader_dir, shuffles, seed),
+        "signalling_bearing": with_null(sent_each, ep.prey_bearing, shuffles, seed),
+        "signalling_sight": with_null(sent_each, ep.sees, shuffles, seed),
+        "coordination": with_null(sent_each[:-1], ep.follower_dir[1:], shuffles, seed),
+    }
+    forces = forces_under_each_command(policy, ep.states, env.observation_layout("followers")["command"])
+    out.update(listening(forces))
+    out["games"], out["steps"] = int(ep.sent.shape[1]), int(ep.sent.shape[0])
+    out["sent_frequency"] = np.bincount(ep.sent.ravel(), minlength=N_COMMANDS).tolist()
+    return out

@@ -1,0 +1,101 @@
+"""The channel card on teams with known answers: a leader that names the prey's side and followers that go where
+they are told signal, listen and influence far above the null; the same followers made deaf listen not at all;
+and the bias correction on samples from known joint distributions."""
+
+import numpy as np
+import pytest
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+
+from lf_torchrl.env.leader_follower import N_COMMANDS, LeaderFollowerEnv
+from lf_torchrl.evaluation import channel
+
+DIRECTIONS = torch.tensor([[0, 0], [-1, 0], [1, 0], [0, -1], [0, 1], [0, 0], [0, 0]], dtype=torch.float32)
+
+
+class Scripted(TensorDictModuleBase):
+    """A leader that sends the side the prey is on (left, right, down, up: its larger offset) and pushes that
+    way; followers that push the way the command they hear says (`listen`), or always right (deaf)."""
+
+    def __init__(self, env: LeaderFollowerEnv, listen: bool) -> None:
+        super().__init__()
+        self.prey = env.observation_layout("leader")["prey_rel_pos"]
+        self.heard = env.observation_layout("followers")["command"]
+        self.listen = listen
+        self.in_keys = [("leader", "observation"), ("followers", "observation")]
+        self.out_keys = [("leader", "action"), ("leader", "command"), ("followers", "action")]
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        rel = td.get(("leader", "observation"))[..., self.prey]  # [B, 1, 2]
+        horizontal = rel[..., 0].abs() >= rel[..., 1].abs()
+        ids = torch.where(horizontal, torch.where(rel[..., 0] < 0, 1, 2), torch.where(rel[..., 1] < 0, 3, 4))
+        td.set(("leader", "command"), torch.nn.functional.one_hot(ids, N_COMMANDS).float())
+        td.set(("leader", "action"), DIRECTIONS[ids])
+        heard = td.get(("followers", "observation"))[..., self.heard].argmax(-1)  # [B, n]
+        deaf = torch.tensor([1.0, 0.0]).expand(*heard.shape, 2)
+        td.set(("followers", "action"), DIRECTIONS[heard] if self.listen else deaf)
+        return td
+
+
+def env() -> LeaderFollowerEnv:
+    return LeaderFollowerEnv(None, "case2", 0, num_envs=64, seed=0)
+
+
+def test_a_team_that_names_the_prey_and_listens_is_far_above_the_null() -> None:
+    e = env()
+    got = channel.card(Scripted(e, listen=True), e, seed=1, shuffles=50)
+    for key in ("speaker_consistency", "signalling_bearing", "coordination"):
+        assert got[key]["bits"] > 5 * got[key]["null_95"] + 0.1 and got[key]["p"] < 0.05, key
+    assert got["speaker_consistency"]["bits"] > 1.0  # the leader's force is its command: ~log2(4) bits
+    # every state: the mean distance between two of the 7 commands' pushes, (4 x 2 + 8 x sqrt 2 + 24) / 42
+    assert got["listening"] == pytest.approx((8 + 8 * 2**0.5 + 24) / 42)
+    assert got["influence"] > 0.5 and sum(got["sent_frequency"]) == got["games"] * got["steps"]
+    assert got["sent_frequency"][0] == got["sent_frequency"][5] == got["sent_frequency"][6] == 0
+
+
+def test_a_deaf_team_listens_not_at_all() -> None:
+    e = env()
+    got = channel.card(Scripted(e, listen=False), e, seed=1, shuffles=50)
+    assert got["listening"] == 0 and got["influence"] == 0  # its actor's output ignores the command
+    assert got["coordination"]["bits"] == 0  # a constant force carries nothing
+    assert got["speaker_consistency"]["bits"] > 1.0  # the speaker is the same
+
+
+def test_the_listening_spread_by_hand() -> None:
+    forces = DIRECTIONS[:, None, None, :].expand(N_COMMANDS, 1, 1, 2)  # one state, one follower, the 7 pushes
+    dist = torch.cdist(DIRECTIONS, DIRECTIONS)
+    assert channel.listening(forces)["listening"] == pytest.approx(float(dist.sum() / 42))
+    assert channel.listening(torch.ones(N_COMMANDS, 3, 2, 2))["listening"] == 0
+
+
+def test_the_bias_correction_on_known_joint_distributions() -> None:
+    rng = np.random.default_rng(0)
+    plug, corrected = [], []
+    for _ in range(50):  # independent: the true information is 0
+        x, y = rng.integers(0, 8, 500), rng.integers(0, 8, 500)
+        p = np.histogram2d(x, y, bins=8)[0] / 500
+        px, py = p.sum(1, keepdims=True), p.sum(0, keepdims=True)
+        nz = p > 0
+        plug.append(float((p[nz] * np.log2(p[nz] / (px @ py)[nz])).sum()))
+        corrected.append(channel.information(x, y))
+    assert np.mean(plug) > 0.05  # the plug-in estimate is biased up by ~(k-1)^2 / (2 N ln 2) = 0.07 bits
+    assert np.mean(corrected) < 0.25 * np.mean(plug)
+    x = rng.integers(0, 4, 4000)  # a deterministic copy of a uniform 4-way variable: 2 bits
+    assert channel.information(x, x) == pytest.approx(2.0, abs=0.01)
+    assert channel.entropy_mm(np.array([10, 10])) == pytest.approx(1 + 1 / (40 * np.log(2)))
+
+
+def test_lf_analyze_writes_the_card_of_a_run_and_leaves_its_analysis(trained_run, capsys) -> None:
+    import json
+
+    from lf_torchrl.evaluation.analysis import main
+
+    main([f"run={trained_run}", "card=only", "games=16", "threads=1"])
+    got = json.loads((trained_run / "channel_card.json").read_text())
+    assert got["algo"] == "maddpg" and got["games"] == 16 and len(got["sent_frequency"]) == N_COMMANDS
+    assert got["speaker_consistency"]["bits"] >= 0 and 0 < got["speaker_consistency"]["p"] <= 1
+    assert not (trained_run / "analysis.json").exists()  # card=only: the rest of lf-analyze did not run
+    assert "card: speaker" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main([f"run={trained_run}", "card=sometimes"])
