@@ -99,3 +99,48 @@ def test_lf_analyze_writes_the_card_of_a_run_and_leaves_its_analysis(trained_run
     assert "card: speaker" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main([f"run={trained_run}", "card=sometimes"])
+
+
+class Convention(Scripted):
+    """A team whose leader names the side the prey is on from the followers' centre and whose followers, until they
+    see the prey, push the way they hear; `perm` is its private code (the leader sends perm[c], the followers
+    read heard h as perm^-1[h]): the same team under another language."""
+
+    def __init__(self, env: LeaderFollowerEnv, perm: list[int]) -> None:
+        super().__init__(env, listen=True)
+        layout_l, layout_f = env.observation_layout("leader"), env.observation_layout("followers")
+        self.mates, self.sees, self.prey_f = (
+            layout_l["followers_rel_pos"],
+            layout_f["prey_visible"],
+            layout_f["prey_rel_pos"],
+        )
+        self.perm = torch.tensor(perm)
+        self.inv = torch.argsort(self.perm)
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        lo = td.get(("leader", "observation"))
+        rel = lo[..., self.prey] - lo[..., self.mates].unflatten(-1, (-1, 2)).mean(-2)
+        horizontal = rel[..., 0].abs() >= rel[..., 1].abs()
+        ids = torch.where(horizontal, torch.where(rel[..., 0] < 0, 1, 2), torch.where(rel[..., 1] < 0, 3, 4))
+        td.set(("leader", "command"), torch.nn.functional.one_hot(self.perm[ids], N_COMMANDS).float())
+        td.set(("leader", "action"), torch.zeros(*ids.shape, 2))
+        fo = td.get(("followers", "observation"))
+        heard = self.inv[fo[..., self.heard].argmax(-1)]
+        toward = fo[..., self.prey_f]
+        toward = toward / toward.norm(dim=-1, keepdim=True).clamp_min(1e-6)
+        td.set(("followers", "action"), torch.where(fo[..., self.sees] > 0, toward, DIRECTIONS[heard]))
+        return td
+
+
+def test_crossplay_of_a_team_with_itself_is_its_self_play_and_a_private_code_is_regained_by_relabelling() -> None:
+    # no push (a code is only a code), and a narrow view, so that the followers need the leader to find the prey
+    e = LeaderFollowerEnv({"comm_force": 0.0, "view_radius": 0.25}, "case2", 0, num_envs=200, seed=0)
+    plain = Convention(e, list(range(N_COMMANDS)))
+    private = Convention(e, [0, 2, 1, 4, 3, 5, 6])  # left <-> right, down <-> up
+    got = channel.crossplay([plain, private], e, seed=5)
+    cap, rel = np.array(got["captures"]), np.array(got["relabelled"])
+    assert cap[0, 0] == cap[1, 1]  # the same team in two languages plays the same
+    assert cap[0, 1] < 0.5 * cap[0, 0] and cap[1, 0] < 0.5 * cap[0, 0]  # a private code loses captures off the diagonal
+    assert rel[0, 1] == cap[0, 0] and rel[1, 0] == cap[0, 0]  # relabelled to the other's meanings: regained exactly
+    meaning = channel.team_tables(plain, e, 5)[0]
+    assert list(channel.relabelling(meaning, channel.team_tables(private, e, 5)[1])[1:5]) == [2, 1, 4, 3]

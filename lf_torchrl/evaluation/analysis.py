@@ -247,6 +247,9 @@ class AnalyzeArgs:
     games: int = 1000
     threads: int = 0  # torch threads (0: torch's default, every core); 1 beside a training
     card: str = "off"  # the channel card (evaluation/channel.py) -> channel_card.json: off, also, or only
+    crossplay: str | None = None  # a folder of one setting's teams (policy files): their cross-play matrix
+    reward: str | None = None  # with crossplay: the setting (its teams among the folder's)
+    algo: str | None = None  # with crossplay: the algorithm (its teams among the folder's)
 
 
 def write_card(run_dir: Path, games: int, seed: int, overrides: dict | None = None) -> dict:
@@ -267,11 +270,45 @@ def write_card(run_dir: Path, games: int, seed: int, overrides: dict | None = No
     return out
 
 
+def write_crossplay(folder: Path, reward: str | None, algo: str | None, games: int, seed: int) -> dict:
+    """The cross-play matrix of the teams (policy files) of one setting and algorithm under `folder`, written to
+    `<folder>/crossplay_<reward>_<algo>.json`."""
+    from lf_torchrl.evaluation.channel import crossplay
+    from lf_torchrl.evaluation.policies import read
+
+    if reward is None or algo is None:
+        raise ValueError("crossplay=<folder> needs reward=<setting> and algo=<algorithm>: one setting's teams")
+    files = [f for f in sorted(folder.rglob("*.pt")) if f.name != "checkpoint.pt"]
+    chosen = [f for f in files if (c := read(f)["config"])["reward"]["name"] == reward and c["algo"]["name"] == algo]
+    if len(chosen) < 2:
+        raise FileNotFoundError(f"crossplay={folder}: {len(chosen)} policy files of {reward} x {algo}; it needs two")
+    loaded = [load_trained(f, "lf-analyze") for f in chosen]
+    cfg = loaded[0][0]
+    env = LeaderFollowerEnv(cfg.env, cfg.reward, 0, num_envs=games, device=cfg.device, seed=seed)
+    out = {"teams": [str(f) for f in chosen], "seeds": [c.seed for c, _, _ in loaded], "games": games}
+    out.update(crossplay([team.policy for _, _, team in loaded], env, seed))
+    cap, rel = np.array(out["captures"]), np.array(out["relabelled"])
+    off = ~np.eye(len(chosen), dtype=bool)
+    out["self_play_mean"], out["cross_play_mean"] = float(np.diag(cap).mean()), float(cap[off].mean())
+    out["relabelled_cross_play_mean"] = float(rel[off].mean())
+    (folder / f"crossplay_{reward}_{algo}.json").write_text(json.dumps(out, indent=2) + "\n")
+    print(
+        f"[lf-analyze] cross-play of {len(chosen)} {reward} x {algo} teams: self-play {out['self_play_mean']:.2f} "
+        f"captures/episode, cross-play {out['cross_play_mean']:.2f}, "
+        f"relabelled {out['relabelled_cross_play_mean']:.2f}",
+        file=sys.stderr,
+    )
+    return out
+
+
 @user_errors("lf-analyze")
 def main(argv: list[str] | None = None) -> None:
     """`lf-analyze run=<dir or policy file> | sweep=<dir> [games=1000] [env.<key>=<value> ...]`."""
     a, overrides = parse_args(argv, AnalyzeArgs, "lf-analyze", free=("env.",))
     set_threads(a.threads, "lf-analyze")
+    if a.crossplay is not None:
+        write_crossplay(Path(a.crossplay), a.reward, a.algo, a.games, EVAL_SEED)
+        return
     if overrides:
         print(f"[lf-analyze] in another game: {' '.join(f'{k}={v}' for k, v in overrides.items())}", file=sys.stderr)
     if (a.run is None) == (a.sweep is None) or (overrides and a.run is None):

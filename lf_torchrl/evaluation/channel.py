@@ -144,3 +144,92 @@ def card(policy: TensorDictModuleBase, env: LeaderFollowerEnv, seed: int, shuffl
     out["games"], out["steps"] = int(ep.sent.shape[1]), int(ep.sent.shape[0])
     out["sent_frequency"] = np.bincount(ep.sent.ravel(), minlength=N_COMMANDS).tolist()
     return out
+
+
+# ---------------------------------------------------------------- cross-play: is the language shared?
+
+
+class Mixed(TensorDictModuleBase):
+    """A team of one seed's leader and another's followers: the leader's force and command from `leader`, the
+    followers' forces from `followers`; `relabel[c]` is sent where the leader would send c (None: as it is)."""
+
+    def __init__(
+        self, leader: TensorDictModuleBase, followers: TensorDictModuleBase, relabel: np.ndarray | None = None
+    ) -> None:
+        super().__init__()
+        self.leader, self.followers = leader, followers
+        self.relabel = None if relabel is None else torch.as_tensor(relabel, dtype=torch.long)
+        self.in_keys, self.out_keys = leader.in_keys, leader.out_keys
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        spoken = self.leader(td.clone())
+        command = spoken.get(("leader", "command"))
+        if self.relabel is not None:
+            ids = self.relabel.to(command.device)[command.argmax(-1)]
+            command = torch.nn.functional.one_hot(ids, N_COMMANDS).to(command.dtype)
+        td = self.followers(td)
+        td.set(("leader", "action"), spoken.get(("leader", "action")))
+        td.set(("leader", "command"), command)
+        return td
+
+
+def leader_meaning(ep: Episodes, followers: np.ndarray, prey: np.ndarray) -> np.ndarray:
+    """What each command says, as its leader uses it: the mean unit vector from the followers' centre to the prey
+    when it is sent [7, 2] (zero for a command never sent). `followers` [T, B, n, 2], `prey` [T, B, 2]."""
+    to_prey = prey - followers.mean(-2)
+    to_prey = to_prey / np.maximum(np.linalg.norm(to_prey, axis=-1, keepdims=True), 1e-9)
+    out = np.zeros((N_COMMANDS, 2))
+    for c in range(N_COMMANDS):
+        sent = ep.sent == c
+        if sent.any():
+            out[c] = to_prey[sent].mean(0)
+    return out
+
+
+def follower_response(forces: torch.Tensor) -> np.ndarray:
+    """What hearing each command does to the followers: the mean force under it less the mean force over all
+    commands, over the visited states and the followers [7, 2] (from `forces_under_each_command`)."""
+    return (forces - forces.mean(0, keepdim=True)).mean((1, 2)).cpu().numpy()
+
+
+def relabelling(meaning: np.ndarray, response: np.ndarray) -> np.ndarray:
+    """The one-to-one map from a leader's commands to a listener's that best matches what the leader means by each
+    to what the listener does on hearing it (most cosine similarity in total; scipy's assignment solver)."""
+    from scipy.optimize import linear_sum_assignment
+
+    def unit(v: np.ndarray) -> np.ndarray:
+        return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-9)
+
+    rows, cols = linear_sum_assignment(-(unit(meaning) @ unit(response).T))
+    return cols[np.argsort(rows)]
+
+
+def team_tables(policy: TensorDictModuleBase, env: LeaderFollowerEnv, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """A team's command-meaning table (its leader's) and response table (its followers'), from its own games."""
+    td = greedy_rollout(policy, env, seed).transpose(0, 1).contiguous()
+    ep = episodes(policy, env, seed)
+    meaning = leader_meaning(ep, td["followers", "position"].cpu().numpy(), td["prey_position"].cpu().numpy())
+    response = follower_response(
+        forces_under_each_command(policy, ep.states, env.observation_layout("followers")["command"])
+    )
+    return meaning, response
+
+
+def crossplay(teams: list[TensorDictModuleBase], env: LeaderFollowerEnv, seed: int) -> dict[str, list[list[float]]]:
+    """Greedy captures per episode with the leader of team i and the followers of team j [S, S] (the diagonal is
+    self-play), as they are and with each leader's commands relabelled to the other team's meanings."""
+    from lf_torchrl.evaluation.captures import capture_stats
+
+    tables = [team_tables(t, env, seed) for t in teams]
+    S = len(teams)
+    plain, relabelled = np.zeros((S, S)), np.zeros((S, S))
+    for i in range(S):
+        for j in range(S):
+            plain[i, j] = capture_stats(Mixed(teams[i], teams[j]), env, seed)["captures_per_episode"]
+            relabel = None if i == j else relabelling(tables[i][0], tables[j][1])
+            relabelled[i, j] = (
+                plain[i, j]
+                if i == j
+                else capture_stats(Mixed(teams[i], teams[j], relabel), env, seed)["captures_per_episode"]
+            )
+    return {"captures": plain.tolist(), "relabelled": relabelled.tolist()}
