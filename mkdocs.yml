@@ -22,6 +22,7 @@ nav:
   - The environment: environment.md
   - Training and populations: training.md
   - Algorithms: algorithms.md
+  - Evaluation and the channel: analysis.md
   - Precision: precision.md
   - Checkpoints and preemption: checkpoints.md
   - Configuration: config.md
