@@ -96,15 +96,23 @@ def rollout(policy: TensorDictModuleBase, env: LeaderFollowerEnv, seed: int) -> 
     )
 
 
-def mutual_information(x: np.ndarray, y: np.ndarray) -> float:
-    """Plug-in estimate of I(X; Y) in bits from paired discrete samples."""
+def joint_counts(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The contingency table of paired discrete samples: counts [values of x, values of y] (empty: [0, 0])."""
     x, y = np.asarray(x).ravel(), np.asarray(y).ravel()
     if x.size == 0:
-        return 0.0
+        return np.zeros((0, 0))
     _, xi = np.unique(x, return_inverse=True)
     _, yi = np.unique(y, return_inverse=True)
     joint = np.zeros((xi.max() + 1, yi.max() + 1))
     np.add.at(joint, (xi, yi), 1.0)
+    return joint
+
+
+def mutual_information(x: np.ndarray, y: np.ndarray) -> float:
+    """Plug-in estimate of I(X; Y) in bits from paired discrete samples."""
+    joint = joint_counts(x, y)
+    if joint.size == 0:
+        return 0.0
     joint /= joint.sum()
     px, py = joint.sum(1, keepdims=True), joint.sum(0, keepdims=True)
     nz = joint > 0

@@ -30,7 +30,7 @@ from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from lf_torchrl.env.leader_follower import N_COMMANDS, LeaderFollowerEnv
-from lf_torchrl.evaluation.analysis import direction_bin
+from lf_torchrl.evaluation.analysis import direction_bin, joint_counts
 from lf_torchrl.evaluation.captures import greedy_rollout
 
 
@@ -46,13 +46,9 @@ def entropy_mm(counts: np.ndarray) -> float:
 
 def information(x: np.ndarray, y: np.ndarray) -> float:
     """I(X; Y) in bits from paired discrete samples, each entropy Miller-Madow corrected (clipped at 0)."""
-    x, y = np.asarray(x).ravel(), np.asarray(y).ravel()
-    if x.size == 0:
+    joint = joint_counts(x, y)
+    if joint.size == 0:
         return 0.0
-    _, xi = np.unique(x, return_inverse=True)
-    _, yi = np.unique(y, return_inverse=True)
-    joint = np.zeros((xi.max() + 1, yi.max() + 1))
-    np.add.at(joint, (xi, yi), 1.0)
     mi = entropy_mm(joint.sum(1)) + entropy_mm(joint.sum(0)) - entropy_mm(joint.ravel())
     return max(0.0, mi)
 
