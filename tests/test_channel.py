@@ -144,3 +144,26 @@ def test_crossplay_of_a_team_with_itself_is_its_self_play_and_a_private_code_is_
     assert rel[0, 1] == cap[0, 0] and rel[1, 0] == cap[0, 0]  # relabelled to the other's meanings: regained exactly
     meaning = channel.team_tables(plain, e, 5)[0]
     assert list(channel.relabelling(meaning, channel.team_tables(private, e, 5)[1])[1:5]) == [2, 1, 4, 3]
+
+
+def test_the_cards_of_a_folder_are_summed_up_per_setting(tmp_path) -> None:
+    import json
+
+    from lf_torchrl.reporting.cards import cards_md
+
+    for seed, bits in enumerate((0.2, 0.4, 0.6)):
+        card = {"reward": "case2", "algo": "mappo", "listening": 0.1 * seed, "influence": 0.05}
+        card.update({k: {"bits": bits, "p": 0.01 if seed else 0.5} for k in channel_info_keys()})
+        (tmp_path / f"s{seed}").mkdir()
+        (tmp_path / f"s{seed}" / "policy.channel_card.json").write_text(json.dumps(card))
+    text = cards_md(tmp_path)
+    assert "| case2 | mappo | 3 | 0.400 [" in text and "; 2/3 above null" in text and "| 0.100 [" in text
+    (tmp_path / "bad.channel_card.json").write_text("{}")
+    with pytest.raises(ValueError, match=r"bad\.channel_card\.json: not a channel card"):
+        cards_md(tmp_path)
+
+
+def channel_info_keys() -> tuple[str, ...]:
+    from lf_torchrl.reporting.cards import INFORMATION
+
+    return INFORMATION

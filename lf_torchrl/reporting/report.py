@@ -187,6 +187,7 @@ class ReportArgs:
     paper: str | None = None  # the paper reading's sweep, where a study of readings has no paper column
     against: str | None = None  # the same settings trained another way: per-setting differences
     replication: str | None = None  # a study whose manifest names trainings of the same columns
+    cards: str | None = None  # a folder of channel cards (lf-analyze card=...): their summary per setting
     readme: str | None = None  # a README whose results block to write from `grid`
     grid: str = "studies/paper_grid"  # with readme: the grid the block reports
 
@@ -195,6 +196,11 @@ class ReportArgs:
 def main(argv: list[str] | None = None) -> None:
     """`lf-report sweep=<dir> [algo=maddpg]`, or over several readings `lf-report sweep=<dir> [paper=<dir>]`."""
     a, _ = parse_args(argv, ReportArgs, "lf-report")
+    if a.cards is not None:
+        from lf_torchrl.reporting.cards import write_cards
+
+        print(f"lf-report: {write_cards(Path(a.cards))}", file=sys.stderr)
+        return
     if a.replication is not None:
         from lf_torchrl.reporting.replication import replication_report
 
