@@ -85,11 +85,15 @@ def test_the_rows_are_advised_onto_huge_pages_also_after_a_checkpoint() -> None:
     env, batch = _transitions()
     layout = transitions(env)
     thp = Path("/sys/kernel/mm/transparent_hugepage/enabled").exists()  # the kernel has huge pages to lend
-    (buffer,) = make_buffers(20_000, torch.device("cpu"), [torch.Generator().manual_seed(3)])  # 16 MB of rows
+    # runtime.huge_pages (on in the commands' config): 16 MB of rows
+    (buffer,) = make_buffers(20_000, torch.device("cpu"), [torch.Generator().manual_seed(3)], huge_pages=True)
     extend([buffer], layout, batch)
     rows = buffer.storage._storage
     assert ("hg" in _vm_flags(rows)) == thp  # hg: MADV_HUGEPAGE on this mapping
-    (loaded,) = make_buffers(20_000, torch.device("cpu"), [torch.Generator().manual_seed(3)])
+    (plain,) = make_buffers(20_000, torch.device("cpu"), [torch.Generator().manual_seed(3)])  # a library's default
+    extend([plain], layout, batch)
+    assert "hg" not in _vm_flags(plain.storage._storage)
+    (loaded,) = make_buffers(20_000, torch.device("cpu"), [torch.Generator().manual_seed(3)], huge_pages=True)
     loaded.load_state_dict(buffer.state_dict())
     n = len(buffer)  # the rows past it were never written (torch.empty): any bits, NaN among them
     assert len(loaded) == n and torch.equal(loaded.storage._storage[:n], rows[:n])
