@@ -18,6 +18,7 @@ from pathlib import Path
 import yaml
 
 from lf_torchrl.reporting import inference as inf
+from lf_torchrl.reporting.readings import welch_rows
 from lf_torchrl.reporting.results import ALPHA, SETTINGS, load_runs, mean_ci, per_setting, welch
 
 CAPTURE_CLAIMS = [
@@ -86,6 +87,12 @@ def claim_rows(trainings: list[Training]) -> list[dict]:
     return out
 
 
+def pairs_of(trainings: list[Training], setting: str) -> list[tuple[Training, Training]]:
+    """Every pair of the trainings that trained `setting`, in the manifest's order."""
+    having = [t for t in trainings if setting in t.settings]
+    return [(x, y) for i, x in enumerate(having) for y in having[i + 1 :]]
+
+
 def interaction(trainings: list[Training]) -> dict | None:
     """Training x setting over the trainings that trained every setting (None with fewer than two)."""
     full = [t for t in trainings if set(t.settings) == set(SETTINGS)]
@@ -119,6 +126,15 @@ def replication_report(study: Path, root: Path | None = None) -> dict:
             for r in per_setting_rows[s]["rows"]:
                 mean, ci = r["mean_ci"]
                 lines.append(f"| {s} | {r['training']} | {r['seeds']} | {mean:,.0f} ± {ci:,.0f} |")
+        lines += [
+            "",
+            "Each pair of trainings, per setting: the difference of means with its 95% Welch interval, two-sided p.",
+        ]
+        lines += ["", "| setting | trainings | difference | p |", "| --- | --- | --- | --- |"]
+        for s in SETTINGS:
+            for x, y in pairs_of(trainings, s):
+                (row,) = welch_rows(x.table, y.table, (s,))
+                lines.append(f"| {s} | {x.name} - {y.name} | {row['diff']:+,.0f} ± {row['ci']:,.0f} | {row['p']:.2g} |")
         lines += [
             "",
             "| setting | between-training variance | within-training (seed) variance | trainings differ (F, p) |",
