@@ -64,11 +64,13 @@ def prepare_process(argv: list[str], tool: str) -> dict[str, object]:
 def apply(cfg: RuntimeConfig) -> dict[str, object]:
     """A composed config's process tuning in a process that `prepare_process` did not start (a launcher's worker):
     the heap setting; MKL's kernels come with the preloaded library, or not at all once torch is loaded."""
-    from lf_torchrl.runtime import allocator, mkl
+    from lf_torchrl.runtime import allocator
 
     if "mkl_kernels" not in _applied:
         preloaded = any(Path(p).name.startswith("mkl_vendor_") for p in os.environ.get("LD_PRELOAD", "").split())
-        _applied["mkl_kernels"] = "preloaded" if preloaded and cfg.mkl_kernels else f"not in this process ({mkl.ENV})"
+        _applied["mkl_kernels"] = (
+            "preloaded" if preloaded and cfg.mkl_kernels else "not loaded: torch was imported before this worker's step"
+        )
     if "keep_freed_memory" not in _applied:
         _applied["keep_freed_memory"] = allocator.keep_freed_memory() if cfg.keep_freed_memory else False
     return dict(_applied)
