@@ -70,8 +70,8 @@ def ppo_case(cfg) -> dict:
     from torchrl.collectors import Collector
 
     from lf_torchrl.algorithms.networks import JointLayout
+    from lf_torchrl.algorithms.ppo import ppo_shapes, update_flops
     from lf_torchrl.bench.common import bmm_timer
-    from lf_torchrl.bench.on_policy import ppo_shapes, update_flops
 
     parts = build(cfg)
     M, exp, algo = len(parts.seeds), cfg.experiment, cfg.algo

@@ -26,6 +26,7 @@ import time
 import torch
 from torch.utils._python_dispatch import TorchDispatchMode
 
+from lf_torchrl.algorithms.ppo import update_flops
 from lf_torchrl.bench import on_policy
 from lf_torchrl.bench.common import layout_of
 from lf_torchrl.training.provenance import cpu_model, matmul_kind
@@ -72,7 +73,7 @@ def main() -> None:
             argparse.Namespace(device="cpu", batches=1),
         )
         cfg, algorithm, batch = case["cfg"], case["algorithm"], case["batch"]
-        counted = on_policy.update_flops(layout_of(cfg), cfg.algo, case["frames"] // cfg.algo.minibatches) * S
+        counted = update_flops(layout_of(cfg), cfg.algo, case["frames"] // cfg.algo.minibatches) * S
         for w in range(args.windows):
             clock = MatmulClock()
             start = time.perf_counter()

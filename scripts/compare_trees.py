@@ -6,7 +6,8 @@ times, and the final evaluation compared.
         --out outputs/scratch/compare [--algos maddpg iddpg mappo ippo] [--episodes 3000]
 
 Each algorithm runs one seed alone and a 2-seed population, at threads=1. The base tree is driven as
-`python -m lf_torchrl.train` (its layout), this one as `python -m lf_torchrl.cli train`. Prints one JSON line per
+`python -m lf_torchrl.cli train` (or `python -m lf_torchrl.train`, the layout before the package), this one as
+`python -m lf_torchrl.cli train`. Prints one JSON line per
 run and exits 1 if any differs.
 """
 
@@ -26,8 +27,17 @@ WALL = {"wall_s", "frames_per_s"}
 NOT_DIGITS = {"config", "provenance", "metrics", "format"}  # config gained keys; provenance names commit and host
 
 
+RUN_KEYS = ("format", "config", "progress", "env", "rng", "metrics", "provenance", "buffer")
+
+
 def load(path: Path) -> dict:
-    return torch.load(path, map_location="cpu", weights_only=False)  # our own fresh checkpoints
+    """A checkpoint with the algorithm's state under "algorithm", as one written before that key would be read."""
+    payload = torch.load(path, map_location="cpu", weights_only=False)  # our own fresh checkpoints
+    if "algorithm" not in payload:
+        payload = {k: v for k, v in payload.items() if k in RUN_KEYS} | {
+            "algorithm": {k: v for k, v in payload.items() if k not in RUN_KEYS}
+        }
+    return payload
 
 
 def tensors(obj: object, prefix: str = "") -> dict[str, torch.Tensor]:
@@ -70,8 +80,12 @@ def main() -> None:
     p.add_argument("--algos", nargs="+", default=["maddpg", "iddpg", "mappo", "ippo"])
     p.add_argument("--episodes", type=int, default=3000)
     args = p.parse_args()
+    packaged = (args.base / "lf_torchrl" / "cli").is_dir()  # the base's layout: the packaged one, or the one before
     trees = {
-        "base": (args.base, [args.base_python, "-m", "lf_torchrl.train"]),
+        "base": (
+            args.base,
+            [args.base_python, "-m", *(["lf_torchrl.cli", "train"] if packaged else ["lf_torchrl.train"])],
+        ),
         "head": (HERE, [sys.executable, "-m", "lf_torchrl.cli", "train"]),
     }
     failed = False

@@ -6,6 +6,7 @@ from pathlib import Path
 import torch
 from hydra import compose, initialize_config_dir
 
+from lf_torchrl.algorithms import ALGORITHMS
 from lf_torchrl.config import CONF_DIR, register_configs
 
 # Smaller still than experiment=smoke: 8 batches of 4 games x 25 steps, updates from the third batch.
@@ -19,14 +20,16 @@ TINY_BUDGET = [
     "algo.hidden=[16,16]",
     "logger=none",
 ]
-TINY = [*TINY_BUDGET, "algo.batch_size=32", "algo.learning_starts=200"]  # MADDPG (the default algo)
-TINY_PPO = [*TINY_BUDGET, "algo.epochs=2", "algo.minibatches=2"]  # with algo=mappo or algo=ippo
+# An algorithm's own keys, by its typed contract: an off-policy one's sampling, an on-policy one's batch handling.
+TINY = [*TINY_BUDGET, "algo.batch_size=32", "algo.learning_starts=200"]  # off-policy (MADDPG, the default algo)
+TINY_PPO = [*TINY_BUDGET, "algo.epochs=2", "algo.minibatches=2"]  # on-policy
 
 
 def tiny_cfg(*overrides: str):
-    """The real config, composed through Hydra, with TINY's budget and `overrides` (MADDPG unless `algo=`
-    names an on-policy algorithm, which gets TINY_PPO's)."""
-    on_policy = any(o in ("algo=mappo", "algo=ippo") for o in overrides)
+    """The real config, composed through Hydra, with TINY's budget and `overrides` (TINY_PPO's where `algo=`
+    names an on-policy algorithm)."""
+    names = [o.removeprefix("algo=") for o in overrides if o.startswith("algo=")]
+    on_policy = bool(names) and not ALGORITHMS[names[-1]].off_policy
     register_configs()  # the schemas the YAML files extend (lf_torchrl.training.loop registers them on import)
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         return compose(config_name="config", overrides=[*(TINY_PPO if on_policy else TINY), *overrides])

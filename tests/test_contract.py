@@ -64,7 +64,7 @@ def test_a_population_trains_what_its_seeds_train_alone(name: str, tmp_path) -> 
         alone = checkpoint.load(tmp_path / f"alone{seed}" / checkpoint.CHECKPOINT)
         lr = max(v for k, v in together["config"]["algo"].items() if k.startswith("lr") and isinstance(v, float))
         weights = ALGORITHMS[name].actor_weights
-        assert_reordered(weights(alone), weights(together), lr)
+        assert_reordered(weights(alone["algorithm"]), weights(together["algorithm"]), lr)
         assert len(metric_rows(tmp_path / f"alone{seed}")) == len(metric_rows(tmp_path / "pop" / f"r_seed{seed}"))
 
 

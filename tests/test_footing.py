@@ -20,7 +20,7 @@ import torch
 from hydra import compose, initialize_config_dir
 
 from lf_torchrl.algorithms import ALGORITHMS
-from lf_torchrl.config import CONF_DIR
+from lf_torchrl.config import CONF_DIR, register_configs
 from lf_torchrl.training import checkpoint
 from lf_torchrl.training.loop import run
 from lf_torchrl.training.provenance import matmul_kind
@@ -45,16 +45,17 @@ def numerics(case: str) -> int:
 
 def tiny_digits(case: str, where: Path) -> dict:
     """Per seed: a digest of the trained weights and the last batch's critic loss, as metrics.csv holds it."""
+    register_configs()  # the schemas the YAML files extend
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = compose(config_name="config", overrides=CASES[case])
     run(cfg, where / "run_seed0")
     out = {"params_sha256": [], "last_loss_critic": []}
     for seed_dir in sorted(where.glob("run_seed*")):
-        payload = checkpoint.load(seed_dir / checkpoint.CHECKPOINT)
+        learned = checkpoint.load(seed_dir / checkpoint.CHECKPOINT)["algorithm"]
         state = (
-            payload["loss"]
-            if "loss" in payload
-            else {f"{part}.{k}": v for part in ("actor", "values") for k, v in payload[part].items()}
+            learned["loss"]
+            if "loss" in learned
+            else {f"{part}.{k}": v for part in ("actor", "values") for k, v in learned[part].items()}
         )
         digest = hashlib.sha256()
         for key in sorted(state):

@@ -35,7 +35,7 @@ def _wait_for(path: Path, proc: subprocess.Popen, rows: int = 0) -> None:
 
 
 def _same_params(a: Path, b: Path) -> None:
-    pa, pb = (checkpoint.load(p / "checkpoint.pt")["loss"] for p in (a, b))
+    pa, pb = (checkpoint.load(p / "checkpoint.pt")["algorithm"]["loss"] for p in (a, b))
     assert all(torch.equal(pa[k], pb[k]) for k in pa)
 
 

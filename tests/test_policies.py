@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 import torch
 
+from lf_torchrl.algorithms import ALGORITHMS
 from lf_torchrl.evaluation import analysis as analyze
 from lf_torchrl.evaluation import evaluate
 from lf_torchrl.evaluation.policies import load_trained, output_path, read, untrained_team
@@ -25,7 +26,7 @@ def policy(trained_run: Path, tmp_path_factory) -> Path:
     return path
 
 
-@pytest.mark.parametrize("algo", ["maddpg", "iddpg", "mappo", "ippo"])
+@pytest.mark.parametrize("algo", sorted(ALGORITHMS))
 def test_a_team_alone_is_the_actors_its_run_starts_from(algo: str) -> None:
     """Evaluation builds the actors alone (no critics, targets, optimizers or buffers), with the weights the
     whole algorithm draws for them first: the untrained baseline of eval.json is the run's own start."""

@@ -43,9 +43,10 @@ def test_seeds_trained_together_equal_seeds_trained_alone(tmp_path: Path) -> Non
         a = checkpoint.load(pop_dir / "checkpoint.pt")
         b = checkpoint.load(tmp_path / "alone" / f"seed{seed}" / "checkpoint.pt")
         assert a["config"] == b["config"]  # seed s, experiment.seeds 1: exactly a run of seed s alone
-        for key in b["loss"]:
-            assert a["loss"][key].shape == b["loss"][key].shape
-            assert torch.allclose(a["loss"][key], b["loss"][key], atol=ATOL), key
+        la, lb = a["algorithm"]["loss"], b["algorithm"]["loss"]
+        for key in lb:
+            assert la[key].shape == lb[key].shape
+            assert torch.allclose(la[key], lb[key], atol=ATOL), key
         # A seed's buffer holds its own games' transitions and nothing else. The actions' last digits differ,
         # and the game amplifies them: on an AVX2 EPYC one velocity column drifted 1.8e-4 apart over 15 steps
         # of one game (a 2-core Xeon with AVX-512 stayed under 1e-4); another seed's rows differ by ~8 (median row max).
@@ -145,8 +146,8 @@ def test_a_resumed_population_is_bit_identical(tmp_path: Path) -> None:
     resumed = run(tiny_cfg("experiment.seeds=2", "resume=auto"), tmp_path / "cut" / "r_seed0")
     assert [s["updates"] for s in resumed] == [s["updates"] for s in straight]
     for seed in (0, 1):
-        a = checkpoint.load(tmp_path / "straight" / f"r_seed{seed}" / "checkpoint.pt")["loss"]
-        b = checkpoint.load(tmp_path / "cut" / f"r_seed{seed}" / "checkpoint.pt")["loss"]
+        a = checkpoint.load(tmp_path / "straight" / f"r_seed{seed}" / "checkpoint.pt")["algorithm"]["loss"]
+        b = checkpoint.load(tmp_path / "cut" / f"r_seed{seed}" / "checkpoint.pt")["algorithm"]["loss"]
         assert all(torch.equal(a[k], b[k]) for k in a)
     # A finished seed is skipped, an unfinished one trained: seed 1 alone resumes from its checkpoint.
     again = run(tiny_cfg("experiment.seeds=2", "resume=auto"), tmp_path / "cut" / "r_seed0")

@@ -206,8 +206,8 @@ def test_seeds_trained_together_equal_seeds_trained_alone(tmp_path: Path, name: 
     assert [r["train_captures_per_episode"] for r in rows_a] == [r["train_captures_per_episode"] for r in rows_b]
     for ra, rb in zip(rows_a, rows_b, strict=True):
         assert float(ra["loss_critic"]) == pytest.approx(float(rb["loss_critic"]), rel=1e-4, abs=1e-5)
-    a = checkpoint.load(tmp_path / "pop" / "run_seed4" / "checkpoint.pt")["actor"]
-    b = checkpoint.load(tmp_path / "alone" / "checkpoint.pt")["actor"]
+    a = checkpoint.load(tmp_path / "pop" / "run_seed4" / "checkpoint.pt")["algorithm"]["actor"]
+    b = checkpoint.load(tmp_path / "alone" / "checkpoint.pt")["algorithm"]["actor"]
     assert_reordered(a, b, lr=3e-4)
 
 
@@ -219,8 +219,8 @@ def test_non_com_trains_a_leader_with_no_command_and_a_population_equals_its_see
     together = run(tiny_cfg(f"algo={name}", "reward=noncom", "experiment.seeds=2"), tmp_path / "pop" / "run_seed0")
     alone = run(tiny_cfg(f"algo={name}", "reward=noncom", "seed=1"), tmp_path / "alone")
     assert together[1]["final_eval"]["captures"] == alone["final_eval"]["captures"]
-    a = checkpoint.load(tmp_path / "pop" / "run_seed1" / "checkpoint.pt")["actor"]
-    b = checkpoint.load(tmp_path / "alone" / "checkpoint.pt")["actor"]
+    a = checkpoint.load(tmp_path / "pop" / "run_seed1" / "checkpoint.pt")["algorithm"]["actor"]
+    b = checkpoint.load(tmp_path / "alone" / "checkpoint.pt")["algorithm"]["actor"]
     assert_reordered(a, b, lr=3e-4)
     rows = metric_rows(tmp_path / "alone")
     assert all(math.isfinite(float(r["loss_objective_leader"])) for r in rows) and "entropy_command" not in rows[-1]
@@ -278,7 +278,7 @@ def test_a_compiled_loss_trains_as_eager_up_to_reordering_on_its_own_footing_and
     assert len(rows_e) == len(rows_c) > 0
     for re_, rc in zip(rows_e, rows_c, strict=True):
         assert float(rc["loss_critic"]) == pytest.approx(float(re_["loss_critic"]), rel=1e-4, abs=1e-5)
-    a, b = (checkpoint.load(tmp_path / d / "checkpoint.pt")["actor"] for d in ("compiled", "eager"))
+    a, b = (checkpoint.load(tmp_path / d / "checkpoint.pt")["algorithm"]["actor"] for d in ("compiled", "eager"))
     assert_reordered(a, b, lr=3e-4)
     _stops_and_resumes_to(tmp_path / "compiled", compiled, "algo=mappo", "algo.compile=true", "threads=1")
 

@@ -11,9 +11,10 @@ import torch
 from tensordict import TensorDict
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
+from lf_torchrl.algorithms import OffPolicy
 from lf_torchrl.config import make_env
 from lf_torchrl.runtime.allocator import keep_freed_memory
-from lf_torchrl.training.build import stored_keys, transitions
+from lf_torchrl.training.build import transitions
 from lf_torchrl.training.replay import DrawBlock, Transitions, extend, make_buffers, packed_state, sample_updates
 from runs import tiny_cfg
 
@@ -26,7 +27,7 @@ def _transitions(games: int = 6, steps: int = 20):
 def test_a_draw_is_the_same_transitions_as_torchrls_tensordict_buffer() -> None:
     env, batch = _transitions()
     layout = transitions(env)
-    assert set(layout.keys) == set(stored_keys(env)) and layout.bytes == 4 * layout.width
+    assert set(layout.keys) == set(OffPolicy.stored_keys(env)) and layout.bytes == 4 * layout.width
     flat = batch.select(*layout.keys).reshape(-1)
     reference = TensorDictReplayBuffer(storage=LazyTensorStorage(500), generator=torch.Generator().manual_seed(7))
     reference.extend(flat)

@@ -161,7 +161,7 @@ def test_the_run_thread_count_is_fixed_and_a_resume_keeps_the_recorded_one() -> 
 
 
 def weights(run_dir: Path) -> dict:
-    return checkpoint.load(run_dir / checkpoint.CHECKPOINT)["loss"]
+    return checkpoint.load(run_dir / checkpoint.CHECKPOINT)["algorithm"]["loss"]
 
 
 def busy_process() -> subprocess.Popen:

@@ -36,8 +36,8 @@ def test_resume_ends_with_the_same_parameters(tmp_path: Path) -> None:
     assert not (stopped / "summary.json").exists()
     assert checkpoint.load(stopped / "checkpoint.pt")["progress"]["batches"] == 3
     run(tiny_cfg(f"resume={stopped}"), tmp_path / "ignored")
-    a = checkpoint.load(straight / "checkpoint.pt")["loss"]
-    b = checkpoint.load(stopped / "checkpoint.pt")["loss"]
+    a = checkpoint.load(straight / "checkpoint.pt")["algorithm"]["loss"]
+    b = checkpoint.load(stopped / "checkpoint.pt")["algorithm"]["loss"]
     assert a.keys() == b.keys()
     for key in a:
         assert torch.equal(a[key], b[key]), key

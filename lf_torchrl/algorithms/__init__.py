@@ -9,9 +9,33 @@ import importlib
 import pkgutil
 from importlib.metadata import entry_points
 
-from lf_torchrl.algorithms.base import ALGORITHMS, Algorithm, LearningError, make_algorithm, register
+from lf_torchrl.algorithms.base import (
+    ALGORITHMS,
+    PRECISIONS,
+    Algorithm,
+    LearningError,
+    OffPolicy,
+    OffPolicyConfig,
+    OnPolicy,
+    OnPolicyConfig,
+    algorithm_class,
+    make_algorithm,
+    register,
+)
 
-__all__ = ["ALGORITHMS", "Algorithm", "LearningError", "make_algorithm", "register"]
+__all__ = [
+    "ALGORITHMS",
+    "PRECISIONS",
+    "Algorithm",
+    "LearningError",
+    "OffPolicy",
+    "OffPolicyConfig",
+    "OnPolicy",
+    "OnPolicyConfig",
+    "algorithm_class",
+    "make_algorithm",
+    "register",
+]
 
 for _module in pkgutil.iter_modules(__path__):  # each module registers the algorithms it defines
     importlib.import_module(f"{__name__}.{_module.name}")

@@ -1,6 +1,6 @@
 """MADDPG (centralised critics) and IDDPG (each critic sees its own agent only) for S seeds stacked.
 
-The networks are `agents.models`' ensembles ([S * agents, ...] weights), the loss `agents.maddpg.MADDPGLoss`,
+The networks are `networks`' ensembles ([S * agents, ...] weights), the loss `maddpg_loss.MADDPGLoss`,
 one fused Adam per role, the targets soft-updated by one `_foreach_lerp_`. One update (Lowe et al. 2017, Alg. 1):
   y = r + gamma * Q'(o', mu'(o'))       critics:  min (Q(o, a) - y)^2
   actors: max Q(o, mu(o)) (Gumbel straight-through for the command), each agent's gradients clipped
@@ -9,18 +9,18 @@ one fused Adam per role, the targets soft-updated by one `_foreach_lerp_`. One u
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any, ClassVar
+import itertools
+from dataclasses import dataclass
+from typing import ClassVar
 
 import torch
 from omegaconf import DictConfig
 from tensordict import TensorDictBase
 from torchrl.objectives import SoftUpdate
 
-from lf_torchrl.algorithms.base import Algorithm, Team, register
+from lf_torchrl.algorithms.base import OffPolicy, OffPolicyConfig, register
 from lf_torchrl.algorithms.maddpg_loss import MADDPGLoss
-from lf_torchrl.algorithms.networks import Actors, Critics, JointLayout, Policy, clip_grad_norm_per_agent
-from lf_torchrl.algorithms.stacking import seed_optimizer, seed_slice, stack_optimizers, stack_seeds
+from lf_torchrl.algorithms.networks import Actors, Critics, JointLayout, Policy
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 
 ACTOR = "actor_params."  # the loss's state-dict prefix of the actors' weights (targets excluded)
@@ -45,62 +45,80 @@ class FusedSoftUpdate(SoftUpdate):
         torch._foreach_lerp_(self.targets, self.sources, self.tau)
 
 
+def round_flops(layout: JointLayout, hidden: tuple[int, ...], batch: int, centralised: bool = True) -> dict:
+    """Matmul FLOPs of one update round of one seed, from the layout: forward and backward passes.
+
+    A linear layer [B, i] x [i, o] costs 2 B i o forward; its backward costs as much again for the
+    weight gradient and again for the input gradient, where that is needed.
+    """
+    A = layout.n_agents
+    c_obs = layout.joint_obs if centralised else layout.max_obs
+    c_act = layout.joint_act if centralised else layout.max_act
+    actor = [layout.max_obs, *hidden, layout.max_act]
+    rest = [*hidden, 1]  # the critic after its first layer
+
+    def lin(i: int, o: int) -> int:
+        return 2 * batch * i * o * A
+
+    actor_fwd = sum(lin(i, o) for i, o in itertools.pairwise(actor))
+    rest_fwd = sum(lin(i, o) for i, o in itertools.pairwise(rest))
+    critic_fwd = lin(c_obs, hidden[0]) + lin(c_act, hidden[0]) + rest_fwd
+    forward = 2 * actor_fwd + 2 * critic_fwd + lin(c_act, hidden[0]) + rest_fwd  # targets, critic, actor, Q(fresh)
+    critic_bwd = lin(c_obs, hidden[0]) + lin(c_act, hidden[0]) + 2 * rest_fwd  # dW everywhere, dX past layer 1
+    through_critic = lin(c_act, hidden[0]) + rest_fwd  # the actor loss: dX only, critic frozen
+    actor_bwd = 2 * actor_fwd - lin(actor[0], actor[1])  # no input gradient for the observations
+    return {"forward": forward, "backward": critic_bwd + through_critic + actor_bwd}
+
+
+def matmul_shapes(
+    layout: JointLayout, hidden: tuple[int, ...], batch: int, n_seeds: int, centralised: bool = True
+) -> list[tuple[int, ...]]:
+    """The (batch, m, k, n) of every bmm in a round's forward pass (backward shapes are their transposes)."""
+    A = layout.n_agents * n_seeds
+    actor = [layout.max_obs, *hidden, layout.max_act]
+    width = layout.joint_obs + layout.joint_act if centralised else layout.max_obs + layout.max_act
+    critic = [width, *hidden, 1]
+    return [(A, batch, i, o) for dims in (actor, critic) for i, o in itertools.pairwise(dims)]
+
+
 @dataclass
-class MADDPGConfig:
+class MADDPGConfig(OffPolicyConfig):
     """docs/spec.md#learning: MADDPG with openai/maddpg's defaults; `algo=iddpg` gives each critic only its own view."""
 
     name: str = "maddpg"
-    centralised: bool = True  # the critic sees every predator's observation and action
-    hidden: list[int] = field(default_factory=lambda: [64, 64])
     lr_actor: float = 1e-2
     lr_critic: float = 1e-2
-    gamma: float = 0.95
-    batch_size: int = 1024
     tau: float = 0.01  # soft update of target actors and critics
-    buffer_size: int = 1_000_000
     grad_clip: float = 0.5
     grad_clip_per_tensor: bool = False  # False: one norm per agent; True: each weight tensor (openai/maddpg)
     actor_reg: float = 1e-3  # times mean(pre-activation^2)
-    frames_per_update: int = 100  # one update of every agent per this many transitions
-    learning_starts: int | None = None  # transitions before the first update; None: batch_size * 50
     noise_std: float = 0.1  # Gaussian exploration noise on the tanh force
     gumbel_tau: float = 1.0  # temperature of the command head's Gumbel-softmax
-    share_follower_params: bool = False
-    precision: str = "fp32"  # fp32 | bf16: autocast of the update's matmuls (weights, Adam, targets, losses stay fp32)
 
 
 @register
-class MADDPG(Algorithm):
-    """Off-policy: transitions go to one replay buffer a seed, and an update runs every
-    `algo.frames_per_update` collected frames once `algo.learning_starts` are in."""
+class MADDPG(OffPolicy):
+    """Deterministic actors and one critic per predator, learned from each seed's replay buffer."""
 
     name: ClassVar[str] = "maddpg"
-    off_policy: ClassVar[bool] = True
     schema: ClassVar[type] = MADDPGConfig
     centralised: ClassVar[bool] = True  # each critic sees every predator's observation and action
     # 2: output layers run padded to 16 columns (`models.narrow_output`); 3: in fp32 on the CPU the critics' one
     # column is a dot product (`models.dot_output`; bf16 makes numerics 2's bits). IDDPG too.
     numerics: ClassVar[int] = 3
+    actor_state: ClassVar[str] = "loss"
+    actor_prefix: ClassVar[str] = ACTOR
 
     def __init__(self, cfg: DictConfig, env: LeaderFollowerEnv, seeds: list[int]) -> None:
         super().__init__(cfg, env, seeds)
-        if cfg.centralised != self.centralised:
-            raise ValueError(
-                f"algo.centralised={cfg.centralised} contradicts algo.name={self.name}: "
-                f"{'algo=maddpg' if cfg.centralised else 'algo=iddpg'} is that algorithm"
-            )
         M = len(seeds)
-        # Per seed: weights from a CPU generator seeded with it, then a generator on the env's device, seeded
-        # from that one, for everything random in learning: so a seed's numbers do not depend on its peers.
-        init = [torch.Generator().manual_seed(s) for s in seeds]
         self.layout = JointLayout.of(env)
-        actors = self.actors(cfg, env, init)
+        actors = self.actors(cfg, env, self.init)
         hidden = tuple(cfg.hidden)
-        critics = Critics(self.layout, hidden, self.centralised, cfg.share_follower_params, M, init).to(env.device)
-        self.generators = [
-            torch.Generator(device=env.device).manual_seed(int(torch.randint(2**62, (), generator=g))) for g in init
-        ]
-        self.policy = Policy(actors, env.commands, cfg.noise_std, cfg.gumbel_tau, self.generators)
+        critics = Critics(self.layout, hidden, self.centralised, cfg.share_follower_params, M, self.init)
+        critics = critics.to(env.device)
+        self.generators = self.learning_generators()
+        self.policy = self.play(actors, cfg, env, self.generators)
         self.loss = MADDPGLoss(
             actors,
             critics,
@@ -111,21 +129,22 @@ class MADDPG(Algorithm):
             precision=cfg.precision,
             generators=self.generators,
         )
-        self.actor_opt = torch.optim.Adam(self.loss.actor_parameters(), lr=cfg.lr_actor, fused=True)
-        self.critic_opt = torch.optim.Adam(self.loss.critic_parameters(), lr=cfg.lr_critic, fused=True)
+        self.networks = {"loss": self.loss}  # the actors, critics and their targets
+        self.optimizers = {
+            "actor_opt": torch.optim.Adam(self.loss.actor_parameters(), lr=cfg.lr_actor, fused=True),
+            "critic_opt": torch.optim.Adam(self.loss.critic_parameters(), lr=cfg.lr_critic, fused=True),
+        }
         self.target_updater = FusedSoftUpdate(self.loss, tau=cfg.tau)
 
     def update(self, batch: TensorDictBase) -> TensorDictBase:
         """One update of every agent's critic and actor (of every seed), then the soft target update."""
         losses = self.loss(batch)
-        self.actor_opt.zero_grad(set_to_none=True)
-        self.critic_opt.zero_grad(set_to_none=True)
         # The actor loss sees detached critic params, so one backward gives each optimizer its own gradients.
-        (losses["loss_critic"] + losses["loss_actor"]).backward()
-        clip_grad_norm_per_agent(self.loss.critic_parameters(), self.cfg.grad_clip, self.cfg.grad_clip_per_tensor)
-        clip_grad_norm_per_agent(self.loss.actor_parameters(), self.cfg.grad_clip, self.cfg.grad_clip_per_tensor)
-        self.critic_opt.step()
-        self.actor_opt.step()
+        clip, per_tensor = self.cfg.grad_clip, self.cfg.grad_clip_per_tensor
+        self.optimizer_step(
+            losses["loss_critic"] + losses["loss_actor"],
+            [(self.loss.critic_parameters(), clip, per_tensor), (self.loss.actor_parameters(), clip, per_tensor)],
+        )
         self.target_updater.step()
         return losses
 
@@ -137,33 +156,23 @@ class MADDPG(Algorithm):
             "q_mean": losses["q_mean_per_seed"].tolist(),
         }
 
-    def state(self, m: int) -> dict[str, Any]:
-        M = len(self.seeds)
-        return {
-            "loss": seed_slice(self.loss.state_dict(), m, M),
-            "actor_opt": seed_optimizer(self.actor_opt.state_dict(), m, M),
-            "critic_opt": seed_optimizer(self.critic_opt.state_dict(), m, M),
-        }
-
-    def load_states(self, states: list[dict[str, Any]]) -> None:
-        self.loss.load_state_dict(stack_seeds([s["loss"] for s in states]))
-        self.actor_opt.load_state_dict(stack_optimizers([s["actor_opt"] for s in states]))
-        self.critic_opt.load_state_dict(stack_optimizers([s["critic_opt"] for s in states]))
-
     @classmethod
-    def actor_weights(cls, state: dict[str, Any]) -> dict[str, torch.Tensor]:
-        return {k: v for k, v in state["loss"].items() if k.startswith(ACTOR)}
-
-    @staticmethod
-    def actors(cfg: DictConfig, env: LeaderFollowerEnv, init: list[torch.Generator]) -> Actors:
-        """Every seed's actors, drawn first from its weight generator (`init`: one a seed)."""
+    def actors(cls, cfg: DictConfig, env: LeaderFollowerEnv, init: list[torch.Generator]) -> Actors:
         return Actors(JointLayout.of(env), tuple(cfg.hidden), cfg.share_follower_params, len(init), init).to(env.device)
 
     @classmethod
-    def team(cls, cfg: DictConfig, env: LeaderFollowerEnv, seeds: list[int]) -> Team:
-        actors = cls.actors(cfg, env, [torch.Generator().manual_seed(s) for s in seeds])
-        noise = [torch.Generator(device=env.device).manual_seed(s) for s in seeds]  # exploring only; greedy draws none
-        return Team(Policy(actors, env.commands, cfg.noise_std, cfg.gumbel_tau, noise), actors, ACTOR)
+    def play(cls, actors: Actors, cfg: DictConfig, env: LeaderFollowerEnv, generators: list) -> Policy:
+        return Policy(actors, env.commands, cfg.noise_std, cfg.gumbel_tau, generators)
+
+    @classmethod
+    def update_cost(cls, cfg: DictConfig, env: LeaderFollowerEnv, rows: int) -> dict:
+        """One update round's matmuls on `rows` transitions a seed (`round_flops`, `matmul_shapes`)."""
+        layout, hidden, batch = JointLayout.of(env), tuple(cfg.hidden), rows
+        flops = round_flops(layout, hidden, batch, cls.centralised)
+        return {
+            "flops": flops["forward"] + flops["backward"],
+            "shapes": lambda seeds: matmul_shapes(layout, hidden, batch, seeds, cls.centralised),
+        }
 
 
 @register

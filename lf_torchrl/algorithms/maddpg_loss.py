@@ -21,9 +21,8 @@ from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictParams
 from torchrl.objectives import LossModule
 
+from lf_torchrl.algorithms.base import PRECISIONS
 from lf_torchrl.algorithms.networks import Actors, Critics, JointLayout, act, joint_action, joint_obs, padded_obs
-
-PRECISIONS = ("fp32", "bf16")
 
 
 class MADDPGLoss(LossModule):

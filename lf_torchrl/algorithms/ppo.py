@@ -16,11 +16,12 @@ log-probs, modes and the loss are TorchRL's.
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import shutil
-from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from dataclasses import dataclass
+from typing import ClassVar
 
 import torch
 from omegaconf import DictConfig
@@ -30,8 +31,8 @@ from torchrl.envs.transforms import DoneTransform
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
-from lf_torchrl.algorithms.base import Algorithm, LearningError, Team, register
-from lf_torchrl.algorithms.networks import JointLayout, clip_grad_norm_per_agent
+from lf_torchrl.algorithms.base import LearningError, OnPolicy, OnPolicyConfig, register
+from lf_torchrl.algorithms.networks import JointLayout, agent_slots
 from lf_torchrl.algorithms.ppo_policy import (
     GROUPS,
     Params,
@@ -42,60 +43,31 @@ from lf_torchrl.algorithms.ppo_policy import (
     log_prob_key,
     log_probs,
 )
-from lf_torchrl.algorithms.stacking import seed_optimizer, seed_slice, stack_optimizers, stack_seeds
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 
 __all__ = ["GROUPS", "IPPO", "MAPPO", "PPOConfig", "Values", "log_probs"]
-PRECISIONS = ("fp32", "bf16")
 
 
 @dataclass
-class PPOConfig:
+class PPOConfig(OnPolicyConfig):
     """MAPPO / IPPO (conf/algo/mappo.yaml, ippo.yaml): the clipped PPO objective over GAE advantages."""
 
     name: str = "mappo"
-    centralised: bool = True  # each value sees every predator's observation (MAPPO); false: its own (IPPO)
-    hidden: list[int] = field(default_factory=lambda: [64, 64])
     # Followers share one policy and one value network (they are interchangeable; BenchMARL's default): three
     # times the samples per network. The leader, which alone sees the prey and speaks, has its own.
     share_follower_params: bool = True
     lr: float = 3e-4  # Adam, actors and values alike
-    gamma: float = 0.95
     lmbda: float = 0.95  # GAE's lambda
     clip_epsilon: float = 0.2
-    epochs: int = 10  # passes over each collected batch
-    minibatches: int = 4  # gradient steps per epoch, each on that share of the batch's frames (of one seed)
     entropy_coef: float = 0.01  # times the Gaussian's (before tanh) plus the command's entropy
     max_grad_norm: float = 0.5  # one norm per agent
     # The values are learnt in units of this many reward units: returns here run to tens (a capture pays 3-6
     # to every predator), and Adam moves a weight by about `lr` a step, so unscaled targets are learnt slowly.
     value_scale: float = 10.0
-    precision: str = "fp32"  # fp32 | bf16: bf16 autocast of the update's matmuls; weights, Adam, losses fp32
     # torch.compile the loss (`objective`, its backward with it): faster in fp32 on a CPU, slower in bf16 (the record:
     # benchmarks/journal.md). Other digits than eager (its own footing); on a CPU it needs a C++ compiler and threads=1
     # (at more, its sums depend on the threads).
     compile: bool = False
-
-
-def check(cfg: DictConfig) -> None:
-    """Refuse a value the update cannot use, naming its key."""
-    rules = {
-        "lr": cfg.lr > 0,
-        "gamma": 0 < cfg.gamma <= 1,
-        "lmbda": 0 <= cfg.lmbda <= 1,
-        "clip_epsilon": cfg.clip_epsilon > 0,
-        "epochs": cfg.epochs >= 1,
-        "minibatches": cfg.minibatches >= 1,
-        "entropy_coef": cfg.entropy_coef >= 0,
-        "max_grad_norm": cfg.max_grad_norm > 0,
-        "value_scale": cfg.value_scale > 0,
-        "hidden": len(cfg.hidden) >= 1 and all(h >= 1 for h in cfg.hidden),
-    }
-    for key, ok in rules.items():
-        if not ok:
-            raise ValueError(f"algo.{key}={cfg[key]!r} is not allowed (algo={cfg.name})")
-    if cfg.precision not in PRECISIONS:
-        raise ValueError(f"algo.precision={cfg.precision!r} is not allowed: one of {PRECISIONS}")
 
 
 def cpp_compiler() -> str | None:
@@ -105,35 +77,46 @@ def cpp_compiler() -> str | None:
 
 
 @register
-class MAPPO(Algorithm):
-    """On-policy: each collected batch is used for `algo.epochs` passes, then dropped."""
+class MAPPO(OnPolicy):
+    """A stochastic policy and a value per predator, learned from each batch just collected."""
 
     name: ClassVar[str] = "mappo"
-    off_policy: ClassVar[bool] = False
     centralised: ClassVar[bool] = True
     schema: ClassVar[type] = PPOConfig
+    compiles: ClassVar[bool] = True
     # 2: the followers' shared value is evaluated once (it sees the same joint view); 3: output layers run
     # padded to 16 columns (`models.narrow_output`)
     numerics: ClassVar[int] = 3
+    actor_state: ClassVar[str] = "actor"
+    counters: ClassVar[tuple[str, ...]] = ("gradient_steps",)
+
+    @classmethod
+    def check(cls, cfg: DictConfig, commands: bool) -> None:
+        super().check(cfg, commands)
+        rules = {
+            "lr": cfg.lr > 0,
+            "gamma": 0 < cfg.gamma <= 1,
+            "lmbda": 0 <= cfg.lmbda <= 1,
+            "clip_epsilon": cfg.clip_epsilon > 0,
+            "epochs": cfg.epochs >= 1,
+            "minibatches": cfg.minibatches >= 1,
+            "entropy_coef": cfg.entropy_coef >= 0,
+            "max_grad_norm": cfg.max_grad_norm > 0,
+            "value_scale": cfg.value_scale > 0,
+        }
+        for key, ok in rules.items():
+            if not ok:
+                raise ValueError(f"algo.{key}={cfg[key]!r} is not allowed (algo={cfg.name})")
 
     def __init__(self, cfg: DictConfig, env: LeaderFollowerEnv, seeds: list[int]) -> None:
         super().__init__(cfg, env, seeds)
-        check(cfg)
-        if cfg.centralised != self.centralised:
-            raise ValueError(
-                f"algo.centralised={cfg.centralised} contradicts algo.name={self.name}: "
-                f"{'algo=mappo' if cfg.centralised else 'algo=ippo'} is that algorithm"
-            )
         M = len(seeds)
-        init = [torch.Generator().manual_seed(s) for s in seeds]  # weights; then each seed's learning generator
         self.layout = JointLayout.of(env)
-        self.params = Params(self.layout, cfg, M, init).to(env.device)  # drawn first: `team` draws the same
-        self.values = Values(self.layout, cfg, M, init).to(env.device)
-        self.generators = [
-            torch.Generator(device=env.device).manual_seed(int(torch.randint(2**62, (), generator=g))) for g in init
-        ]
-        self.heads = heads(env.commands)
-        self.policy = PPOPolicy(self.params, self.heads, self.generators)
+        self.params = self.actors(cfg, env, self.init)  # drawn first: `team` draws the same
+        self.values = Values(self.layout, cfg, M, self.init).to(env.device)
+        self.generators = self.learning_generators()
+        self.policy = self.play(self.params, cfg, env, self.generators)
+        self.heads = self.policy.heads
         self.done = {g: DoneTransform(reward_key=(g, "reward"), done_keys=["done", "terminated"]) for g in GROUPS}
         self.gae = {g: GAE(gamma=cfg.gamma, lmbda=cfg.lmbda, value_network=None) for g in GROUPS}
         self.losses = {}
@@ -156,12 +139,14 @@ class MAPPO(Algorithm):
                 action=keys if len(keys) > 1 else keys[0],
                 sample_log_prob=[log_prob_key(k) for k in keys] if len(keys) > 1 else log_prob_key(keys[0]),
             )
-        self.actor_opt = torch.optim.Adam(self.params.parameters(), lr=cfg.lr, fused=True)
-        self.critic_opt = torch.optim.Adam(self.values.parameters(), lr=cfg.lr, fused=True)
+        self.networks = {"actor": self.params, "values": self.values}
+        self.optimizers = {
+            "actor_opt": torch.optim.Adam(self.params.parameters(), lr=cfg.lr, fused=True),
+            "critic_opt": torch.optim.Adam(self.values.parameters(), lr=cfg.lr, fused=True),
+        }
         self.gradient_steps = 0
         # The constants `objective` reads, as plain numbers (an OmegaConf lookup would break a compiled graph).
         self.value_scale, self.entropy_coef = float(cfg.value_scale), float(cfg.entropy_coef)
-        self.bf16 = cfg.precision == "bf16"
         if cfg.compile:
             if env.device.type == "cpu" and cpp_compiler() is None:
                 raise ValueError("algo.compile=true needs a C++ compiler on a CPU (none of $CXX, c++, g++, clang++)")
@@ -219,13 +204,11 @@ class MAPPO(Algorithm):
         """One gradient step of every seed's actors and values from a minibatch [M, b]."""
         total, out = self.objective(mb)
         self.check_finite(out)
-        self.actor_opt.zero_grad(set_to_none=True)
-        self.critic_opt.zero_grad(set_to_none=True)
-        total.sum().backward()  # seeds' losses are separate terms of separate weights: each gets its own gradient
-        for net in (self.params.net, self.values.net):  # one norm per agent (per ensemble slot)
-            clip_grad_norm_per_agent(net.parameters(), self.cfg.max_grad_norm)
-        self.actor_opt.step()
-        self.critic_opt.step()
+        # seeds' losses are separate terms of separate weights: each gets its own gradient; one norm per agent
+        clip = self.cfg.max_grad_norm
+        self.optimizer_step(
+            total.sum(), [(self.params.net.parameters(), clip, False), (self.values.net.parameters(), clip, False)]
+        )
         self.gradient_steps += 1
         return TensorDict({k: v.detach() for k, v in out.items()}, [len(self.seeds)])
 
@@ -274,41 +257,24 @@ class MAPPO(Algorithm):
                 "command distribution collapsed; raise algo.entropy_coef"
             )
 
-    def autocast(self) -> torch.autocast:
-        device = self.params.net.weights[0].device.type
-        return torch.autocast(device, dtype=torch.bfloat16, enabled=self.bf16)
-
     def scalars(self, losses: TensorDictBase) -> dict[str, list[float]]:
         return {k: v.tolist() for k, v in losses.items()}
 
-    # ------------------------------------------------------------------ per-seed state
-
-    def state(self, m: int) -> dict[str, Any]:
-        M = len(self.seeds)
-        return {
-            "actor": seed_slice(self.params.state_dict(), m, M),
-            "values": seed_slice(self.values.state_dict(), m, M),
-            "actor_opt": seed_optimizer(self.actor_opt.state_dict(), m, M),
-            "critic_opt": seed_optimizer(self.critic_opt.state_dict(), m, M),
-            "gradient_steps": self.gradient_steps,
-        }
-
-    def load_states(self, states: list[dict[str, Any]]) -> None:
-        self.params.load_state_dict(stack_seeds([s["actor"] for s in states]))
-        self.values.load_state_dict(stack_seeds([s["values"] for s in states]))
-        self.actor_opt.load_state_dict(stack_optimizers([s["actor_opt"] for s in states]))
-        self.critic_opt.load_state_dict(stack_optimizers([s["critic_opt"] for s in states]))
-        self.gradient_steps = states[0]["gradient_steps"]
+    # ------------------------------------------------------------------ the actors alone
 
     @classmethod
-    def actor_weights(cls, state: dict[str, Any]) -> dict[str, torch.Tensor]:
-        return dict(state["actor"])
+    def actors(cls, cfg: DictConfig, env: LeaderFollowerEnv, init: list[torch.Generator]) -> Params:
+        return Params(JointLayout.of(env), cfg, len(init), init).to(env.device)
 
     @classmethod
-    def team(cls, cfg: DictConfig, env: LeaderFollowerEnv, seeds: list[int]) -> Team:
-        params = Params(JointLayout.of(env), cfg, len(seeds), [torch.Generator().manual_seed(s) for s in seeds])
-        sampling = [torch.Generator(device=env.device).manual_seed(s) for s in seeds]  # exploring only
-        return Team(PPOPolicy(params.to(env.device), heads(env.commands), sampling), params)
+    def play(cls, actors: Params, cfg: DictConfig, env: LeaderFollowerEnv, generators: list) -> PPOPolicy:
+        return PPOPolicy(actors, heads(env.commands), generators)
+
+    @classmethod
+    def update_cost(cls, cfg: DictConfig, env: LeaderFollowerEnv, rows: int) -> dict:
+        """The whole update's matmuls, minibatches of `rows` frames a seed (`update_flops`, `ppo_shapes`)."""
+        layout = JointLayout.of(env)
+        return {"flops": update_flops(layout, cfg, rows), "shapes": lambda seeds: ppo_shapes(layout, cfg, rows, seeds)}
 
 
 @register
@@ -318,6 +284,31 @@ class IPPO(MAPPO):
     name: ClassVar[str] = "ippo"
     centralised: ClassVar[bool] = False
     numerics: ClassVar[int] = 2  # MAPPO's 2 changed its centralised values only; 2: MAPPO's 3 (padded outputs)
+
+
+def ppo_shapes(layout: JointLayout, cfg, rows: int, n_seeds: int) -> list[tuple[int, ...]]:
+    """The (batch, m, k, n) of every bmm of a PPO gradient step's forward: the actor of every agent, the values
+    of every agent (IPPO) or of every parameter slot (MAPPO: agents sharing a value network share its input)."""
+    A = layout.n_agents * n_seeds
+    slots = max(agent_slots(layout.n_agents, cfg.share_follower_params)) + 1
+    actor = [layout.max_obs, *cfg.hidden, 2 * 2 + (layout.act_dims[0] - 2)]
+    values = [layout.joint_obs if cfg.centralised else layout.max_obs, *cfg.hidden, 1]
+    V = slots * n_seeds if cfg.centralised else A
+    return [(n, rows, i, o) for n, dims in ((A, actor), (V, values)) for i, o in itertools.pairwise(dims)]
+
+
+def step_flops(layout: JointLayout, cfg, rows: int) -> int:
+    """Matmul FLOPs of one seed's gradient step on `rows` frames: forward, dW everywhere, dX past each network's
+    first layer (an observation needs no gradient)."""
+    layers = len(cfg.hidden) + 1  # of each network
+    shapes = ppo_shapes(layout, cfg, rows, 1)
+    return sum((2 if i % layers == 0 else 3) * 2 * b * m * k * n for i, (b, m, k, n) in enumerate(shapes))
+
+
+def update_flops(layout: JointLayout, cfg, rows: int) -> int:
+    """Matmul FLOPs of one seed's whole update (`cfg.epochs` x `cfg.minibatches` gradient steps on `rows` frames);
+    GAE's value passes left out."""
+    return step_flops(layout, cfg, rows) * cfg.epochs * cfg.minibatches
 
 
 class Frames:

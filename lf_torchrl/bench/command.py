@@ -89,10 +89,10 @@ def main(argv: list[str] | None = None) -> None:
     logs_to_stderr()
     if args.what == "env":
         result = env_benchmark(args)
-    elif any(o in ("algo=mappo", "algo=ippo") for o in args.overrides):  # the on-policy loop
-        result = on_policy_benchmark(args)
-    else:
+    elif algorithm_named(args.overrides).off_policy:
         result = train_benchmark(args)
+    else:  # the on-policy loop
+        result = on_policy_benchmark(args)
     commit, dirty = git_state()
     result["code"] = {"commit": commit, "dirty": dirty, "overrides": list(getattr(args, "overrides", []))}
     result["machine"] = machine()
@@ -102,6 +102,18 @@ def main(argv: list[str] | None = None) -> None:
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(text + "\n")
+
+
+def algorithm_named(overrides: list[str]) -> type:
+    """The algorithm the overrides' config trains (its family picks the benchmark), composed as lf-train would."""
+    from hydra import compose, initialize_config_dir
+
+    from lf_torchrl.algorithms import algorithm_class
+    from lf_torchrl.config import CONF_DIR, register_configs
+
+    register_configs()
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return algorithm_class(compose(config_name="config", overrides=overrides).algo.name)
 
 
 if __name__ == "__main__":

@@ -1,53 +1,18 @@
-"""`lf-bench train` for MADDPG / IDDPG: update rounds of one seed in fp32 against S seeds in fp32 and bf16,
-with the collect / extend / sample costs of the real loop, and projected paper runs."""
+"""`lf-bench train` for an off-policy algorithm (MADDPG, IDDPG, MASAC, ISAC): update rounds of one seed in fp32
+against S seeds in fp32 and bf16, with the collect / extend / sample costs of the real loop, and projected paper
+runs; the update's FLOPs and matmul shapes are the algorithm's own (`Algorithm.update_cost`)."""
 
 from __future__ import annotations
 
 import argparse
-import itertools
 import statistics
 import time
 
 import torch
 
-from lf_torchrl.algorithms.networks import JointLayout
-from lf_torchrl.bench.common import alternating, beside_busy, bmm_rate, build_cases, layout_of, sync
-
-
-def round_flops(layout: JointLayout, hidden: tuple[int, ...], batch: int, centralised: bool = True) -> dict:
-    """Matmul FLOPs of one update round of one seed, from the layout: forward and backward passes.
-
-    A linear layer [B, i] x [i, o] costs 2 B i o forward; its backward costs as much again for the
-    weight gradient and again for the input gradient, where that is needed.
-    """
-    A = layout.n_agents
-    c_obs = layout.joint_obs if centralised else layout.max_obs
-    c_act = layout.joint_act if centralised else layout.max_act
-    actor = [layout.max_obs, *hidden, layout.max_act]
-    rest = [*hidden, 1]  # the critic after its first layer
-
-    def lin(i: int, o: int) -> int:
-        return 2 * batch * i * o * A
-
-    actor_fwd = sum(lin(i, o) for i, o in itertools.pairwise(actor))
-    rest_fwd = sum(lin(i, o) for i, o in itertools.pairwise(rest))
-    critic_fwd = lin(c_obs, hidden[0]) + lin(c_act, hidden[0]) + rest_fwd
-    forward = 2 * actor_fwd + 2 * critic_fwd + lin(c_act, hidden[0]) + rest_fwd  # targets, critic, actor, Q(fresh)
-    critic_bwd = lin(c_obs, hidden[0]) + lin(c_act, hidden[0]) + 2 * rest_fwd  # dW everywhere, dX past layer 1
-    through_critic = lin(c_act, hidden[0]) + rest_fwd  # the actor loss: dX only, critic frozen
-    actor_bwd = 2 * actor_fwd - lin(actor[0], actor[1])  # no input gradient for the observations
-    return {"forward": forward, "backward": critic_bwd + through_critic + actor_bwd}
-
-
-def matmul_shapes(
-    layout: JointLayout, hidden: tuple[int, ...], batch: int, n_seeds: int, centralised: bool = True
-) -> list[tuple[int, ...]]:
-    """The (batch, m, k, n) of every bmm in a round's forward pass (backward shapes are their transposes)."""
-    A = layout.n_agents * n_seeds
-    actor = [layout.max_obs, *hidden, layout.max_act]
-    width = layout.joint_obs + layout.joint_act if centralised else layout.max_obs + layout.max_act
-    critic = [width, *hidden, 1]
-    return [(A, batch, i, o) for dims in (actor, critic) for i, o in itertools.pairwise(dims)]
+from lf_torchrl.algorithms import algorithm_class
+from lf_torchrl.bench.common import alternating, beside_busy, bmm_rate, build_cases, sync
+from lf_torchrl.config import make_env
 
 
 def _train_case(cfg_overrides: list[str], args: argparse.Namespace) -> dict:
@@ -123,19 +88,18 @@ def train_benchmark(args: argparse.Namespace) -> dict:
     cases, built = build_cases(_train_case, "filling the buffer(s) with the real loop", args)
     per_round = alternating(built, "rounds", args.windows, 1e3, "ms")
     cfg = built["1_fp32"]["cfg"]
-    layout = layout_of(cfg)
-    hidden, batch = tuple(cfg.algo.hidden), cfg.algo.batch_size
-    flops = round_flops(layout, hidden, batch, cfg.algo.centralised)
-    seed_flops = flops["forward"] + flops["backward"]
-    central = cfg.algo.centralised
+    cost = algorithm_class(cfg.algo.name).update_cost(cfg.algo, make_env(cfg, num_envs=1), cfg.algo.batch_size)
+    if not cost:
+        raise SystemExit(f"lf-bench train: algo={cfg.algo.name} does not model its update's cost (update_cost)")
+    seed_flops, shapes = cost["flops"], cost["shapes"]
     limit = {
-        "1_fp32": bmm_rate(matmul_shapes(layout, hidden, batch, 1, central), torch.float32, args.device),
-        f"{S}_fp32": bmm_rate(matmul_shapes(layout, hidden, batch, S, central), torch.float32, args.device),
-        f"{S}_bf16": bmm_rate(matmul_shapes(layout, hidden, batch, S, central), torch.bfloat16, args.device),
+        "1_fp32": bmm_rate(shapes(1), torch.float32, args.device),
+        f"{S}_fp32": bmm_rate(shapes(S), torch.float32, args.device),
+        f"{S}_bf16": bmm_rate(shapes(S), torch.bfloat16, args.device),
     }
     result: dict = {
         "benchmark": "train",
-        "what": "MADDPG update rounds (4 actors + 4 critics per seed, batch 1024) of one seed in fp32 and of "
+        "what": f"{cfg.algo.name} update rounds (batch {cfg.algo.batch_size}) of one seed in fp32 and of "
         f"{S} seeds trained together (experiment.seeds) in fp32 and bf16, timed in alternating windows in one "
         "run; collect/extend/sample costs from the real lf-train loop of each; projected paper runs and grid",
         "round_gflop_per_seed": round(seed_flops / 1e9, 4),

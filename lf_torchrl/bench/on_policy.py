@@ -1,17 +1,15 @@
-"""`lf-bench train algo=mappo|ippo`: the on-policy loop's frames/s (collect, GAE, epochs) and the update's
-GFLOP/s against the bmm rate at its shapes."""
+"""`lf-bench train algo=<an on-policy algorithm>` (MAPPO, IPPO): the on-policy loop's frames/s (collect, GAE,
+epochs) and the update's GFLOP/s against the bmm rate at its shapes (`Algorithm.update_cost`)."""
 
 from __future__ import annotations
 
 import argparse
-import itertools
 import statistics
 import time
 
 import torch
 
-from lf_torchrl.algorithms.networks import JointLayout, agent_slots
-from lf_torchrl.bench.common import alternating, bmm_timer, build_cases, layout_of, sync
+from lf_torchrl.bench.common import alternating, bmm_timer, build_cases, sync
 
 
 def _on_policy_case(cfg_overrides: list[str], args: argparse.Namespace) -> dict:
@@ -45,7 +43,7 @@ def _on_policy_case(cfg_overrides: list[str], args: argparse.Namespace) -> dict:
 
     algo = cfg.algo
     dtype = torch.bfloat16 if algo.precision == "bf16" else torch.float32
-    shapes = ppo_shapes(JointLayout.of(parts.env), algo, frames // algo.minibatches, M)
+    shapes = type(parts.algorithm).update_cost(algo, parts.env, frames // algo.minibatches)["shapes"](M)
     limit, bmm_rates = bmm_timer(shapes, dtype, cfg.device, reps=5), []
 
     def update() -> float:
@@ -69,47 +67,23 @@ def _on_policy_case(cfg_overrides: list[str], args: argparse.Namespace) -> dict:
         "bmm": bmm_rates,
         # the parts `update` times, for a script that times inside them (benchmarks/update_matmuls.py)
         "algorithm": parts.algorithm,
+        "env": parts.env,
         "batch": batch,
         "limit": limit,
     }
 
 
-def ppo_shapes(layout: JointLayout, cfg, rows: int, n_seeds: int) -> list[tuple[int, ...]]:
-    """The (batch, m, k, n) of every bmm of a PPO gradient step's forward: the actor of every agent, the values
-    of every agent (IPPO) or of every parameter slot (MAPPO: agents sharing a value network share its input)."""
-    A = layout.n_agents * n_seeds
-    slots = max(agent_slots(layout.n_agents, cfg.share_follower_params)) + 1
-    actor = [layout.max_obs, *cfg.hidden, 2 * 2 + (layout.act_dims[0] - 2)]
-    values = [layout.joint_obs if cfg.centralised else layout.max_obs, *cfg.hidden, 1]
-    V = slots * n_seeds if cfg.centralised else A
-    return [(n, rows, i, o) for n, dims in ((A, actor), (V, values)) for i, o in itertools.pairwise(dims)]
-
-
-def step_flops(layout: JointLayout, cfg, rows: int) -> int:
-    """Matmul FLOPs of one seed's gradient step on `rows` frames: forward, dW everywhere, dX past each network's
-    first layer (an observation needs no gradient)."""
-    layers = len(cfg.hidden) + 1  # of each network
-    shapes = ppo_shapes(layout, cfg, rows, 1)
-    return sum((2 if i % layers == 0 else 3) * 2 * b * m * k * n for i, (b, m, k, n) in enumerate(shapes))
-
-
-def update_flops(layout: JointLayout, cfg, rows: int) -> int:
-    """Matmul FLOPs of one seed's whole update (`cfg.epochs` x `cfg.minibatches` gradient steps on `rows` frames);
-    GAE's value passes left out."""
-    return step_flops(layout, cfg, rows) * cfg.epochs * cfg.minibatches
-
-
 def on_policy_benchmark(args: argparse.Namespace) -> dict:
-    """MAPPO / IPPO: the whole loop's frames/s (collect, GAE, epochs) and the update's GFLOP/s against the bmm
+    """An on-policy algorithm: the whole loop's frames/s (collect, GAE, epochs) and the update's GFLOP/s against the bmm
     rate at its shapes, one seed in fp32 against S seeds in fp32 and bf16, in alternating windows of one run."""
     S = args.seeds
     cases, built = build_cases(_on_policy_case, "collecting with the real collector", args)
     per_update = alternating(built, "update", args.windows, 1.0, "s")
     cfg = built["1_fp32"]["cfg"]
-    layout = layout_of(cfg)
     frames, algo = built["1_fp32"]["frames"], cfg.algo
     rows = frames // algo.minibatches
-    flops = update_flops(layout, algo, rows)
+    one = built["1_fp32"]
+    flops = type(one["algorithm"]).update_cost(algo, one["env"], rows)["flops"]
     total_frames = cfg.experiment.episodes * cfg.env.max_steps
     result: dict = {
         "benchmark": "train",

@@ -43,7 +43,7 @@ def export(run_dir: Path, out: Path) -> Path:
     policy = {
         "kind": KIND,
         "config": payload["config"],
-        "actor": algorithm.actor_weights(payload),
+        "actor": algorithm.actor_weights(payload["algorithm"]),
         "progress": payload["progress"],
         "summary": json.loads(summary.read_text()),
         "eval": {k: v for k, v in stats.items() if k != "trajectories"} if stats else None,
@@ -89,7 +89,7 @@ def load_trained(
     algorithm = ALGORITHMS[cfg.algo.name]
     trained = untrained_team(cfg)
     state = trained.state()
-    weights = payload["actor"] if policy else algorithm.actor_weights(payload)
+    weights = payload["actor"] if policy else algorithm.actor_weights(payload["algorithm"])
     missing = sorted(set(state) - set(weights))
     if missing:  # a file without some actor would leave it at its random start
         raise CheckpointError(f"{source}: no weights for {', '.join(missing)}: not a whole team")

@@ -17,7 +17,7 @@ import torch
 from omegaconf import DictConfig
 from torchrl.data import ReplayBuffer
 
-from lf_torchrl.algorithms import Algorithm, make_algorithm
+from lf_torchrl.algorithms import Algorithm, OffPolicy, algorithm_class, make_algorithm
 from lf_torchrl.config import make_env
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
 from lf_torchrl.training.replay import DrawBlock, Transitions, make_buffers
@@ -73,28 +73,24 @@ def build(cfg: DictConfig, seeds: list[int] | None = None) -> Parts:
         if algorithm.off_policy
         else []
     )
-    return Parts(env, eval_env, algorithm, buffers, transitions(env), seeds)
+    keys = type(algorithm).stored_keys(env) if algorithm.off_policy else None
+    return Parts(env, eval_env, algorithm, buffers, transitions(env, keys), seeds)
 
 
-def stored_keys(env: LeaderFollowerEnv) -> list:
-    """What a transition keeps in the replay buffer: observations, actions, next observations, rewards."""
-    obs = [(g, "observation") for g in ("leader", "followers")]
-    keys = [*obs, *env.action_keys, *(("next", *k) for k in obs), *(("next", *k) for k in env.reward_keys)]
-    return [*keys, ("next", "terminated")]
-
-
-def transitions(env: LeaderFollowerEnv) -> Transitions:
-    """The packed layout of `env`'s transitions (`stored_keys`), from its specs (no step: the env's state and
-    generators are untouched)."""
-    return Transitions(env.fake_tensordict().select(*stored_keys(env)).reshape(-1))
+def transitions(env: LeaderFollowerEnv, keys: list | None = None) -> Transitions:
+    """The packed layout of `env`'s transitions (`keys`, by default `OffPolicy.stored_keys`), from its specs (no
+    step: the env's state and generators are untouched)."""
+    keys = OffPolicy.stored_keys(env) if keys is None else keys
+    return Transitions(env.fake_tensordict().select(*keys).reshape(-1))
 
 
 def check_memory(cfg: DictConfig) -> int:
     """Bytes the population's replay buffers will take; refuses, before any work, a population that cannot fit."""
-    if "buffer_size" not in cfg.algo:  # on-policy: no replay buffer
+    algorithm = algorithm_class(cfg.algo.name)
+    if not algorithm.off_policy:  # no replay buffer
         return 0
     env = make_env(cfg, num_envs=1)
-    per_seed = transitions(env).bytes * cfg.algo.buffer_size
+    per_seed = transitions(env, algorithm.stored_keys(env)).bytes * cfg.algo.buffer_size
     need = per_seed * cfg.experiment.seeds
     free = _free_memory(env.device)
     if free is not None and need > 0.9 * free:

@@ -36,6 +36,9 @@ class Progress:
 
 CHECKPOINT = "checkpoint.pt"
 FORMAT = 1
+# What a checkpoint holds besides the algorithm's state, which sits under "algorithm" (a checkpoint written before
+# that key spread the algorithm's keys beside these: `load` gathers them under it).
+RUN_KEYS = ("format", "config", "progress", "env", "rng", "metrics", "provenance", "buffer")
 # A resumed run must match the checkpoint in these sections ...
 SHAPING_SECTIONS = ("env", "reward", "curriculum", "algo", "experiment", "reading", "seed")
 PER_PROCESS = ("experiment.stop_after_batches", "experiment.seeds")  # ... except these, which belong to one process
@@ -79,6 +82,10 @@ def load(path: Path) -> dict[str, Any]:
         raise CheckpointError(f"{path}: not a readable checkpoint ({type(err).__name__}: {err})") from None
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         raise CheckpointError(f"{path}: not an lf-torchrl checkpoint (format {FORMAT} expected)")
+    if "algorithm" not in payload:  # written before the algorithm's state had its own key
+        payload = {k: v for k, v in payload.items() if k in RUN_KEYS} | {
+            "algorithm": {k: v for k, v in payload.items() if k not in RUN_KEYS}
+        }
     return payload
 
 
@@ -136,7 +143,7 @@ def save_checkpoints(
         payload = {
             "config": OmegaConf.to_container(seed_config(cfg, seed), resolve=True),
             "progress": vars(progress),
-            **parts.algorithm.state(m),
+            "algorithm": parts.algorithm.state(m),
             "env": parts.env.game_state(m),
             "rng": {**rng_state(), "learner": parts.algorithm.generators[m].get_state()},
             "metrics": rows[m],
@@ -158,7 +165,7 @@ def restore(
         if "learner" not in payload["rng"]:
             raise CheckpointError(f"{path}: written by an older lf-torchrl (no learner generator); start afresh")
     try:
-        parts.algorithm.load_states(payloads)
+        parts.algorithm.load_states([p["algorithm"] for p in payloads])
     except (RuntimeError, KeyError, ValueError) as err:
         raise CheckpointError(f"{paths[0]}: weights do not fit this run's models ({err})") from None
     for path, payload, buffer, gen in zip(

@@ -18,7 +18,7 @@ from torchrl.collectors import Collector
 from tqdm import tqdm
 
 from lf_torchrl import runtime
-from lf_torchrl.algorithms.maddpg_loss import PRECISIONS
+from lf_torchrl.algorithms import algorithm_class
 from lf_torchrl.config import resolve_defaults, seed_config
 from lf_torchrl.evaluation.captures import per_seed_capture_stats
 from lf_torchrl.runtime import mkl
@@ -68,8 +68,7 @@ class Experiment:
 
     def __init__(self, cfg: DictConfig, run_dirs: list[Path], seeds: list[int], resume_from: list[dict] | None):
         resolve_defaults(cfg)
-        if cfg.algo.precision not in PRECISIONS:
-            raise ValueError(f"algo.precision={cfg.algo.precision!r} is not allowed: one of {PRECISIONS}")
+        algorithm_class(cfg.algo.name).check(cfg.algo, cfg.reward.commands)  # before anything is written
         recorded = earlier_stretches(resume_from)[-1].get("threads") if resume_from is not None else None
         threads = run_threads(cfg.threads, recorded)  # fixed for the run (None: `threads: follow`)
         if cfg.algo.get("compile", False) and torch.device(cfg.device).type == "cpu" and threads != 1:
