@@ -96,3 +96,71 @@ def test_a_bad_value_is_refused_naming_the_key(name: str, tmp_path) -> None:
     with pytest.raises(ValueError, match=r"algo\.precision='fp16'"):
         run(cfg_of(name, "algo.precision=fp16"), tmp_path / "bad")
     assert not (tmp_path / "bad" / "metrics.csv").exists()
+
+
+def _one_batch(parts):
+    """A batch an update takes: off-policy, a sample [S, batch] of the buffers the collected games filled; on-policy,
+    the batch just collected [S * games, steps]. With the seed-1 part of its rewards (`seed_rows`)."""
+    from torchrl.collectors import Collector
+
+    from lf_torchrl.training.replay import extend, sample_updates
+
+    cfg, S = parts.algorithm.cfg, len(parts.seeds)
+    frames = parts.env.batch_size[0] * 25
+    need = cfg.learning_starts if parts.algorithm.off_policy else frames
+    batches = -(-need // (frames // S))
+    collector = Collector(
+        parts.env,
+        parts.algorithm.policy,
+        frames_per_batch=frames,
+        total_frames=frames * batches,
+        track_traj_ids=False,
+        auto_register_policy_transforms=False,
+    )
+    collected = list(collector)
+    collector.shutdown()
+    if not parts.algorithm.off_policy:
+        games = collected[-1].shape[0] // S
+        return collected[-1], (slice(games, 2 * games),)
+    for batch in collected:
+        extend(parts.buffers, parts.transitions, batch)
+    return sample_updates(parts.buffers, parts.transitions, 1, cfg.batch_size, parts.draws)[0], (1,)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_one_update_changes_only_its_own_seeds_weights(name: str) -> None:
+    """Two updates from one state: the same batch, and one whose seed-1 rewards are moved. Seed 0 ends bit for bit
+    where it did; seed 1 does not; and the update moved seed 0 at all."""
+    parts = build(cfg_of(name, "experiment.seeds=2"))
+    algo = parts.algorithm
+    batch, seed1 = _one_batch(parts)
+    start, gens = [algo.state(m) for m in (0, 1)], [g.get_state() for g in algo.generators]
+    after = []
+    for bump in (0.0, 1.0):
+        algo.load_states(start)
+        for g, s in zip(algo.generators, gens, strict=True):
+            g.set_state(s)
+        data = batch.clone()
+        for group in ("leader", "followers"):
+            data["next", group, "reward"][seed1] += bump
+        algo.update(data)
+        after.append([tensors(algo.state(m)) for m in (0, 1)])
+    same, bumped = after
+    learned = [k for k in tensors(start[0]) if not k.startswith(tuple(o for o in algo.optimizers))]
+    assert any(not torch.equal(tensors(start[0])[k], same[0][k]) for k in learned)
+    assert all(torch.equal(same[0][k], bumped[0][k]) for k in same[0])
+    assert any(not torch.equal(same[1][k], bumped[1][k]) for k in learned)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_it_models_its_updates_cost_for_lf_bench(name: str) -> None:
+    cfg = cfg_of(name)
+    env = LeaderFollowerEnv(cfg.env, cfg.reward, 0, num_envs=1)
+    cost = ALGORITHMS[name].update_cost(cfg.algo, env, 64)
+    assert cost["flops"] > 0
+    one, three = cost["shapes"](1), cost["shapes"](3)
+    assert len(one) == len(three) and all(
+        b3 == 3 * b1 and s1 == s3 for (b1, *s1), (b3, *s3) in zip(one, three, strict=True)
+    )
+    twice = ALGORITHMS[name].update_cost(cfg.algo, env, 128)["flops"]
+    assert 1.5 * cost["flops"] < twice <= 2 * cost["flops"]  # linear in the rows, up to row-free terms
