@@ -54,3 +54,40 @@ def test_a_study_without_trainings_is_named(tmp_path: Path) -> None:
     (tmp_path / "manifest.yaml").write_text("name: x\n")
     with pytest.raises(ValueError, match=r"manifest\.yaml: no trainings"):
         replication_report(tmp_path)
+
+
+def test_a_third_training_says_which_of_the_first_two_is_the_outlier(tmp_path: Path) -> None:
+    names = [training(tmp_path, "grid", 1500, 1000), training(tmp_path, "retrained", 1200, 1000)]
+    s = study(tmp_path, [*names, training(tmp_path, "replicate", 1210, 1000)])
+    (gap,) = replication_report(s)["paper"]["gaps"]  # case 2 only: the other settings agree
+    assert gap["setting"] == "case2" and gap["gap"]["p"] < 0.05
+    assert gap["later"][0]["side"] == "sides with retrained: grid is the outlier"
+    assert "sides with retrained: grid is the outlier" in (s / "results.md").read_text()
+
+
+def curve_run(path: Path, rows: list[tuple[int, float, float]]) -> None:
+    """A finished run dir whose metrics.csv holds (frames a seed, wall s, greedy captures per episode) evaluations."""
+    import csv
+
+    path.mkdir(parents=True)
+    with (path / "metrics.csv").open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["batch", "frames", "wall_s", "eval_captures_per_episode"])
+        w.writerow([0, 50, 1.0, ""])  # a row without an evaluation
+        w.writerows([i + 1, fr, wall, ev] for i, (fr, wall, ev) in enumerate(rows))
+    (path / "summary.json").write_text("{}")
+
+
+def test_two_families_on_one_basis_from_their_curves(tmp_path: Path) -> None:
+    from lf_torchrl.reporting.replication import families_on_one_basis
+
+    for seed, final in ((0, 50.0), (1, 60.0)):  # the off-policy family's final captures: 55 on average
+        curve_run(
+            tmp_path / f"case2_maddpg_seed{seed}", [(1000, 100.0, 10.0), (2000, 200.0, 40.0), (4000, 400.0, final)]
+        )
+    curve_run(tmp_path / "case2_mappo_seed0", [(1000, 40.0, 56.0), (2000, 80.0, 70.0)])  # reaches 55 at 40 s
+    curve_run(tmp_path / "case2_mappo_seed1", [(1000, 40.0, 30.0), (2000, 80.0, 54.0)])  # never does
+    (row,) = families_on_one_basis(tmp_path, "maddpg", "mappo")
+    assert row["setting"] == "case2" and row["frames"] == (4000, 2000) and row["off_final"] == 55.0
+    assert row["off_at_on_frames"] == 40.0 and row["on_final"] == 62.0  # at 2,000 env-steps; (70 + 54) / 2
+    assert row["time_fraction"] == 0.1 and row["never"] == 1  # 40 s of maddpg's 400

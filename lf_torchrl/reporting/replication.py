@@ -11,7 +11,9 @@ claims) and its effect has the same sign in every training (`inference.replicate
 
 from __future__ import annotations
 
+import csv
 import math
+import statistics
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -101,6 +103,77 @@ def interaction(trainings: list[Training]) -> dict | None:
     return inf.interaction_test({(t.name, s): t.table[s]["captures_per_100k"] for t in full for s in SETTINGS})
 
 
+def gap_reading(trainings: list[Training]) -> list[dict]:
+    """Where the first two trainings of a column differ in a setting (two-sided Welch p < alpha): each later training
+    against both, and which of the two it sides with (differs from one at alpha and not from the other)."""
+    if len(trainings) < 3:
+        return []
+    first, second, *later = trainings
+    out = []
+    for s in SETTINGS:
+        gap = welch_rows(first.table, second.table, (s,))
+        if not gap or not gap[0]["p"] < ALPHA:
+            continue
+        seen = []
+        for t in later:
+            if s not in t.settings:
+                continue
+            (a,), (b,) = welch_rows(t.table, first.table, (s,)), welch_rows(t.table, second.table, (s,))
+            if a["p"] < ALPHA <= b["p"]:
+                side = f"sides with {second.name}: {first.name} is the outlier"
+            elif b["p"] < ALPHA <= a["p"]:
+                side = f"sides with {first.name}: {second.name} is the outlier"
+            elif a["p"] >= ALPHA and b["p"] >= ALPHA:
+                side = "excludes neither"
+            else:
+                side = "differs from both"
+            seen.append({"training": t.name, "against_first": a, "against_second": b, "side": side})
+        out.append({"setting": s, "first": first.name, "second": second.name, "gap": gap[0], "later": seen})
+    return out
+
+
+def _curves(run_dir: Path) -> list[tuple[int, float, float]]:
+    """(frames a seed, wall s, greedy captures per episode) of every in-training evaluation of a run."""
+    with (run_dir / "metrics.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    return [(int(r["frames"]), float(r["wall_s"]), float(r["eval_captures_per_episode"])) for r in rows
+            if r.get("eval_captures_per_episode")]  # fmt: skip
+
+
+def families_on_one_basis(runs: Path, off: str, on: str) -> list[dict]:
+    """Two algorithms trained by one commit on one machine as 10-seed populations (`runs`: <setting>_<algo>_seed*),
+    per setting: the greedy captures per episode of the in-training evaluation, `off`'s at the end and at `on`'s
+    final env-steps, `on`'s at its end; and the wall time `on` takes to reach `off`'s final captures (each seed's
+    first evaluation at or above the mean of `off`'s final ones) over `off`'s whole run, a median over seeds."""
+    out = []
+    for s in SETTINGS:
+        a = {d.name: _curves(d) for d in sorted(runs.glob(f"{s}_{off}_seed*")) if (d / "summary.json").is_file()}
+        b = {d.name: _curves(d) for d in sorted(runs.glob(f"{s}_{on}_seed*")) if (d / "summary.json").is_file()}
+        a, b = {k: v for k, v in a.items() if v}, {k: v for k, v in b.items() if v}
+        if not a or not b:
+            continue
+        final_a = statistics.fmean(c[-1][2] for c in a.values())
+        end_b = min(c[-1][0] for c in b.values())
+        at_b = [next((e for f, _, e in reversed(c) if f <= end_b), math.nan) for c in a.values()]
+        wall_a = statistics.median(c[-1][1] for c in a.values())
+        reach = [next((w for _, w, e in c if e >= final_a), None) for c in b.values()]
+        reached = [w / wall_a for w in reach if w is not None]
+        out.append(
+            {
+                "setting": s,
+                "seeds": (len(a), len(b)),
+                "frames": (max(c[-1][0] for c in a.values()), end_b),
+                "off_final": final_a,
+                "off_at_on_frames": statistics.fmean(at_b),
+                "on_final": statistics.fmean(c[-1][2] for c in b.values()),
+                "off_wall_s": wall_a,
+                "time_fraction": statistics.median(reached) if reached else None,
+                "never": len(reach) - len(reached),
+            }
+        )
+    return out
+
+
 def replication_report(study: Path, root: Path | None = None) -> dict:
     """Write `<study>/results.md` from the manifest's trainings; returns what it wrote, by column."""
     root = root or Path.cwd()
@@ -172,5 +245,45 @@ def replication_report(study: Path, root: Path | None = None) -> dict:
             f"training replicate in the {column} column.",
             "",
         ]
+        gaps = gap_reading(trainings)
+        out[column]["gaps"] = gaps
+        if gaps:
+            lines += [f"Where the first two trainings of the {column} column differ (two-sided p < {ALPHA}):", ""]
+        for g in gaps:
+            d = g["gap"]
+            lines.append(
+                f"- {g['setting']}: {g['first']} - {g['second']} {d['diff']:+,.0f} ± {d['ci']:,.0f} (p {d['p']:.2g}). "
+                + " ".join(
+                    f"The {t['training']} ({t['against_first']['means'][0]:,.0f}) against {g['first']} "
+                    f"{t['against_first']['diff']:+,.0f} (p {t['against_first']['p']:.2g}), against {g['second']} "
+                    f"{t['against_second']['diff']:+,.0f} (p {t['against_second']['p']:.2g}): {t['side']}."
+                    for t in g["later"]
+                )
+            )
+        if gaps:
+            lines.append("")
+    basis = (yaml.safe_load((study / "manifest.yaml").read_text()) or {}).get("basis")
+    if basis:
+        where = Path(basis["runs"]) if Path(basis["runs"]).is_absolute() else root / basis["runs"]
+        rows = families_on_one_basis(where, basis["off_policy"], basis["on_policy"])
+        off, on = basis["off_policy"], basis["on_policy"]
+        lines += [
+            f"## {off} and {on} on one basis",
+            "",
+            f"Both trained by one commit on one machine, as 10-seed populations at one thread, beside one other such "
+            f"training; greedy captures per episode of the in-training evaluation (seed means), and the wall time "
+            f"{on} takes to reach {off}'s final captures over {off}'s whole run (median over the seeds that reach it).",
+            "",
+            f"| setting | env-steps a seed ({off}, {on}) | {off} final | {off} at {on}'s env-steps | {on} final | "
+            f"{on}'s time to {off}'s final / {off}'s time | seeds that never reach it |",
+            "| --- | --- | --- | --- | --- | --- | --- |",
+        ]
+        for r in rows:
+            frac = "-" if r["time_fraction"] is None else f"{r['time_fraction']:.2f}"
+            lines.append(
+                f"| {r['setting']} | {r['frames'][0]:,}, {r['frames'][1]:,} | {r['off_final']:.1f} | "
+                f"{r['off_at_on_frames']:.1f} | {r['on_final']:.1f} | {frac} | {r['never']} of {r['seeds'][1]} |"
+            )
+        lines.append("")
     (study / "results.md").write_text("\n".join(lines))
     return out

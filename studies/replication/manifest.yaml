@@ -23,7 +23,9 @@ cells:  # one 10-seed population a cell, one process, threads=1; the footing eac
   - {column: mappo, reward: case1}
   - {column: mappo, reward: case3}
 footing: {machine: 2-core AMD EPYC (AVX2, bf16 emulated), maddpg: n3 fp32, mappo: n3 fp32, matmuls: MKL path 5}
-interim_looks: []  # every look at a cell's results before all its seeds were in; none so far
+interim_looks: []  # every look at a cell's results before all its seeds were in: none (a cell is one 10-seed run)
+study_looks:  # every report of the study before all its cells were in
+  - {date: 2026-12-21, cells_in: [paper/case2, mappo/case2, mappo/noncom, mappo/case1, mappo/case3]}
 trainings:  # each column's trainings, each a stratum of the replication table (lf-report replication=studies/replication)
   paper:
     - {name: grid, sweep: studies/paper_grid, algo: maddpg}
@@ -34,3 +36,7 @@ trainings:  # each column's trainings, each a stratum of the replication table (
     - {name: study, sweep: studies/readings/paper, algo: mappo}
     - {name: replicate, sweep: studies/replication/runs, algo: mappo}
     - {name: round check, sweep: studies/round_checks/round_check_n3_mappo, algo: mappo, settings: [case2]}
+basis:  # the two families trained by one commit on one machine: their curves side by side in results.md
+  runs: studies/replication/runs
+  off_policy: maddpg
+  on_policy: mappo
