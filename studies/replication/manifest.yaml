@@ -26,6 +26,7 @@ footing: {machine: 2-core AMD EPYC (AVX2, bf16 emulated), maddpg: n3 fp32, mappo
 interim_looks: []  # every look at a cell's results before all its seeds were in: none (a cell is one 10-seed run)
 study_looks:  # every report of the study before all its cells were in
   - {date: 2026-12-21, cells_in: [paper/case2, mappo/case2, mappo/noncom, mappo/case1, mappo/case3]}
+  - {date: 2026-12-22, cells_in: [paper/case2, paper/noncom, mappo/case2, mappo/noncom, mappo/case1, mappo/case3]}
 trainings:  # each column's trainings, each a stratum of the replication table (lf-report replication=studies/replication)
   paper:
     - {name: grid, sweep: studies/paper_grid, algo: maddpg}
