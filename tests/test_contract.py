@@ -36,9 +36,10 @@ def tensors(state: dict) -> dict[str, torch.Tensor]:
 
 
 def test_the_registry_holds_every_algorithm_module() -> None:
-    assert {"maddpg", "iddpg", "mappo", "ippo"} <= set(ALGORITHMS)
+    assert {"maddpg", "iddpg", "mappo", "ippo", "masac", "isac"} <= set(ALGORITHMS)
     for name, cls in ALGORITHMS.items():
         assert cls.name == name and isinstance(cls.off_policy, bool) and cls.numerics >= 1
+        assert cls.learns is not None and cls.learns.over_random > 1  # its own "it learns" budget (slow)
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -164,3 +165,24 @@ def test_it_models_its_updates_cost_for_lf_bench(name: str) -> None:
     )
     twice = ALGORITHMS[name].update_cost(cfg.algo, env, 128)["flops"]
     assert 1.5 * cost["flops"] < twice <= 2 * cost["flops"]  # linear in the rows, up to row-free terms
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", NAMES)
+def test_it_learns(name: str, tmp_path) -> None:
+    """On its own small budget (`Algorithm.learns`), one seed of case 1 plays greedily at least the stated multiple
+    of the random predators' captures. Minutes an algorithm: `pytest -m slow`."""
+    check = ALGORITHMS[name].learns
+    assert check is not None, f"algo={name} states no learning check (Algorithm.learns)"
+    from hydra import compose, initialize_config_dir
+
+    from lf_torchrl.config import CONF_DIR, register_configs
+
+    register_configs()
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=[f"algo={name}", "reward=case1", "logger=none", *check.overrides])
+    run(cfg, tmp_path / "run")
+    result = evaluate.evaluate_run(tmp_path / "run", episodes=200)
+    trained, random = result["trained"]["captures"], result["random"]["captures"]
+    print(f"{name}: {trained} captures against random's {random} ({trained / random:.1f}x)")
+    assert trained >= check.over_random * random

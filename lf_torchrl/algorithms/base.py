@@ -68,6 +68,16 @@ class OnPolicyConfig(AlgorithmConfig):
     minibatches: int = 4  # gradient steps per epoch, each on that share of the batch's frames (of one seed)
 
 
+@dataclass(frozen=True)
+class LearningCheck:
+    """The contract suite's "it learns": on this small budget (lf-train overrides, reward case 1, one seed) the
+    trained team's greedy captures are at least `over_random` times the random predators' (tests/test_contract.py,
+    marked slow: `pytest -m slow`)."""
+
+    overrides: tuple[str, ...]
+    over_random: float
+
+
 @dataclass
 class Team:
     """An algorithm's agents without their learning parts (critics, targets, optimizers, buffers): what
@@ -127,6 +137,7 @@ class Algorithm(ABC):
     actor_state: ClassVar[str]
     actor_prefix: ClassVar[str] = ""
     counters: ClassVar[tuple[str, ...]] = ()  # plain attributes a seed's state also keeps (one for all seeds)
+    learns: ClassVar[LearningCheck | None] = None  # its own small budget on which it must beat random play
     compiled: bool = False  # the loss runs through torch.compile: other digits than eager, so part of the footing
 
     policy: TensorDictModuleBase

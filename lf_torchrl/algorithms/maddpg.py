@@ -18,7 +18,7 @@ from omegaconf import DictConfig
 from tensordict import TensorDictBase
 from torchrl.objectives import SoftUpdate
 
-from lf_torchrl.algorithms.base import OffPolicy, OffPolicyConfig, register
+from lf_torchrl.algorithms.base import LearningCheck, OffPolicy, OffPolicyConfig, register
 from lf_torchrl.algorithms.maddpg_loss import MADDPGLoss
 from lf_torchrl.algorithms.networks import Actors, Critics, JointLayout, Policy
 from lf_torchrl.env.leader_follower import LeaderFollowerEnv
@@ -108,6 +108,8 @@ class MADDPG(OffPolicy):
     numerics: ClassVar[int] = 3
     actor_state: ClassVar[str] = "loss"
     actor_prefix: ClassVar[str] = ACTOR
+    # 5,000 episodes: the paper protocol's first eighth, where its replicate runs' greedy captures are ~20x random's
+    learns: ClassVar[LearningCheck] = LearningCheck(("experiment.episodes=5000", "experiment.num_envs=50"), 4.0)
 
     def __init__(self, cfg: DictConfig, env: LeaderFollowerEnv, seeds: list[int]) -> None:
         super().__init__(cfg, env, seeds)

@@ -40,7 +40,7 @@ from tensordict.nn import TensorDictModuleBase
 from torch import nn
 from torchrl.envs.utils import ExplorationType, exploration_type
 
-from lf_torchrl.algorithms.base import OffPolicy, OffPolicyConfig, register
+from lf_torchrl.algorithms.base import LearningCheck, OffPolicy, OffPolicyConfig, register
 from lf_torchrl.algorithms.networks import (
     FORCE,
     AgentEnsemble,
@@ -349,6 +349,7 @@ class MASAC(OffPolicy):
     centralised: ClassVar[bool] = True
     actor_state: ClassVar[str] = "loss"
     actor_prefix: ClassVar[str] = "actor."
+    learns: ClassVar[LearningCheck] = LearningCheck(("experiment.episodes=5000", "experiment.num_envs=50"), 4.0)
 
     @classmethod
     def check(cls, cfg: DictConfig, commands: bool) -> None:

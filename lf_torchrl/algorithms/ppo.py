@@ -31,7 +31,7 @@ from torchrl.envs.transforms import DoneTransform
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
-from lf_torchrl.algorithms.base import LearningError, OnPolicy, OnPolicyConfig, register
+from lf_torchrl.algorithms.base import LearningCheck, LearningError, OnPolicy, OnPolicyConfig, register
 from lf_torchrl.algorithms.networks import JointLayout, agent_slots
 from lf_torchrl.algorithms.ppo_policy import (
     GROUPS,
@@ -89,6 +89,7 @@ class MAPPO(OnPolicy):
     numerics: ClassVar[int] = 3
     actor_state: ClassVar[str] = "actor"
     counters: ClassVar[tuple[str, ...]] = ("gradient_steps",)
+    learns: ClassVar[LearningCheck] = LearningCheck(("experiment=ppo", "experiment.episodes=2000"), 4.0)
 
     @classmethod
     def check(cls, cfg: DictConfig, commands: bool) -> None:
