@@ -4,7 +4,15 @@ README holds, and the README stays a page for users."""
 import re
 from pathlib import Path
 
-from lf_torchrl.reporting.readme import END, START, results_block, write_readme
+from lf_torchrl.reporting.readme import (
+    END,
+    REPLICATION_END,
+    REPLICATION_START,
+    START,
+    replication_block,
+    results_block,
+    write_readme,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
@@ -15,6 +23,13 @@ def test_the_readme_results_block_is_what_the_committed_grid_gives(monkeypatch) 
     text = README.read_text()
     block = text[text.index(START) : text.index(END) + len(END)]
     assert block == results_block(Path("studies/paper_grid"))
+
+
+def test_the_readme_replication_block_is_what_the_committed_study_gives(monkeypatch) -> None:
+    monkeypatch.chdir(ROOT)
+    text = README.read_text()
+    block = text[text.index(REPLICATION_START) : text.index(REPLICATION_END) + len(REPLICATION_END)]
+    assert block == replication_block(Path("studies/replication"))
 
 
 def test_write_readme_replaces_only_the_block(tmp_path: Path) -> None:

@@ -61,8 +61,8 @@ def test_a_third_training_says_which_of_the_first_two_is_the_outlier(tmp_path: P
     s = study(tmp_path, [*names, training(tmp_path, "replicate", 1210, 1000)])
     (gap,) = replication_report(s)["paper"]["gaps"]  # case 2 only: the other settings agree
     assert gap["setting"] == "case2" and gap["gap"]["p"] < 0.05
-    assert gap["later"][0]["side"] == "sides with retrained: grid is the outlier"
-    assert "sides with retrained: grid is the outlier" in (s / "results.md").read_text()
+    assert gap["later"][0]["side"] == "like retrained, unlike grid"
+    assert "like retrained, unlike grid" in (s / "results.md").read_text()
 
 
 def curve_run(path: Path, rows: list[tuple[int, float, float]]) -> None:

@@ -1,8 +1,11 @@
-"""The README's results block, generated from the committed runs: `lf-report readme=README.md grid=<sweep>`.
+"""The README's generated blocks: `lf-report readme=README.md grid=<sweep>` (the results block: captures per
+setting, the leader's share, each of the paper's claims with its test) and `lf-report readme=README.md
+replication=<study>` (which claims replicate in each column, and what the replicates say about a gap between the
+first two trainings).
 
-The block sits between two markers; everything between them is written here from the grid's runs (captures per
-setting, the leader's share, each of the paper's claims with its test), sentences included, so no number or
-count in it is typed by hand. `tests/test_readme.py` regenerates it and fails where the README differs.
+Each block sits between two markers; everything between them is written here from the runs, sentences included, so
+no number or count in it is typed by hand. `tests/test_readme.py` regenerates both and fails where the README
+differs.
 """
 
 from __future__ import annotations
@@ -13,6 +16,11 @@ from lf_torchrl.reporting.results import ALPHA, SETTINGS, claims, load_runs, mea
 
 START = "<!-- results: written by `lf-report readme=README.md grid=studies/paper_grid`; edit the runs, not this -->"
 END = "<!-- results: end -->"
+REPLICATION_START = (
+    "<!-- replication: written by `lf-report readme=README.md replication=studies/replication`; "
+    "edit the runs, not this -->"
+)
+REPLICATION_END = "<!-- replication: end -->"
 NAMES = {"case1": "Case 1", "case2": "Case 2", "case3": "Case 3", "noncom": "non-COM"}
 
 
@@ -52,14 +60,57 @@ def results_block(grid: Path) -> str:
     return "\n".join(lines)
 
 
-def write_readme(readme: Path, grid: Path) -> bool:
-    """Replace the block in `readme` with one generated from `grid`; whether the file changed."""
+def replication_block(study: Path) -> str:
+    """The replication block's text (markers included) for the study at `study` (its manifest's trainings)."""
+    from lf_torchrl.reporting.replication import claim_rows, gap_reading, load_trainings
+
+    columns = load_trainings(study, Path.cwd())
+    lines = [
+        REPLICATION_START,
+        f"The replication ({study.as_posix()}): each column trained again from new seeds. A claim replicates when it "
+        "holds on the pooled seeds with training as a stratum (Holm over the column's capture claims) and its "
+        "effect has the same sign in every training.",
+        "",
+        "| column | trainings (settings trained, if not all four) | capture claims that replicate |",
+        "| --- | --- | --- |",
+    ]
+    notes = []
+    for column, trainings in columns.items():
+        claims = [c for c in claim_rows(trainings) if len(c["own"]) > 1]
+        held = [c["claim"] for c in claims if c["replicates"]]
+        named = ", ".join(
+            t.name if len(t.settings) == len(SETTINGS) else f"{t.name} ({', '.join(t.settings)})" for t in trainings
+        )
+        lines.append(f"| {column} | {named} | {len(held)} of {len(claims)}{': ' if held else ''}{'; '.join(held)} |")
+        for g in gap_reading(trainings):
+            sides = "; ".join(f"the {t['training']}: {t['side']}" for t in g["later"])
+            notes.append(
+                f"- {column}, {g['setting']}: {g['first']} and {g['second']} differ by {g['gap']['diff']:+,.0f} "
+                f"captures per 100k steps (p {g['gap']['p']:.2g}); {sides or 'no later training of it yet'}."
+            )
+    lines += ["", *notes] if notes else []
+    lines.append(REPLICATION_END)
+    return "\n".join(lines)
+
+
+def write_block(readme: Path, start: str, end: str, block: str) -> bool:
+    """Replace the block between `start` and `end` in `readme` with `block`; whether the file changed."""
     text = readme.read_text()
-    if START not in text or END not in text:
-        raise ValueError(f"{readme}: no results block (a line '{START}' ... '{END}')")
-    head, rest = text.split(START, 1)
-    _, tail = rest.split(END, 1)
-    new = head + results_block(grid) + tail
+    if start not in text or end not in text:
+        raise ValueError(f"{readme}: no generated block (a line '{start}' ... '{end}')")
+    head, rest = text.split(start, 1)
+    _, tail = rest.split(end, 1)
+    new = head + block + tail
     if new != text:
         readme.write_text(new)
     return new != text
+
+
+def write_readme(readme: Path, grid: Path | None = None, replication: Path | None = None) -> bool:
+    """Write the results block from `grid` and/or the replication block from `replication`; whether it changed."""
+    changed = False
+    if grid is not None:
+        changed |= write_block(readme, START, END, results_block(grid))
+    if replication is not None:
+        changed |= write_block(readme, REPLICATION_START, REPLICATION_END, replication_block(replication))
+    return changed

@@ -105,7 +105,7 @@ def interaction(trainings: list[Training]) -> dict | None:
 
 def gap_reading(trainings: list[Training]) -> list[dict]:
     """Where the first two trainings of a column differ in a setting (two-sided Welch p < alpha): each later training
-    against both, and which of the two it sides with (differs from one at alpha and not from the other)."""
+    against both, and which of the two it is like (differs from one at alpha and not from the other)."""
     if len(trainings) < 3:
         return []
     first, second, *later = trainings
@@ -120,13 +120,13 @@ def gap_reading(trainings: list[Training]) -> list[dict]:
                 continue
             (a,), (b,) = welch_rows(t.table, first.table, (s,)), welch_rows(t.table, second.table, (s,))
             if a["p"] < ALPHA <= b["p"]:
-                side = f"sides with {second.name}: {first.name} is the outlier"
+                side = f"like {second.name}, unlike {first.name}"
             elif b["p"] < ALPHA <= a["p"]:
-                side = f"sides with {first.name}: {second.name} is the outlier"
+                side = f"like {first.name}, unlike {second.name}"
             elif a["p"] >= ALPHA and b["p"] >= ALPHA:
-                side = "excludes neither"
+                side = "unlike neither"
             else:
-                side = "differs from both"
+                side = "unlike both"
             seen.append({"training": t.name, "against_first": a, "against_second": b, "side": side})
         out.append({"setting": s, "first": first.name, "second": second.name, "gap": gap[0], "later": seen})
     return out

@@ -188,7 +188,7 @@ class ReportArgs:
     against: str | None = None  # the same settings trained another way: per-setting differences
     replication: str | None = None  # a study whose manifest names trainings of the same columns
     cards: str | None = None  # a folder of channel cards (lf-analyze card=...): their summary per setting
-    readme: str | None = None  # a README whose results block to write from `grid`
+    readme: str | None = None  # a README whose results block to write from `grid` (and replication block, if given)
     grid: str = "studies/paper_grid"  # with readme: the grid the block reports
 
 
@@ -201,6 +201,13 @@ def main(argv: list[str] | None = None) -> None:
 
         print(f"lf-report: {write_cards(Path(a.cards))}", file=sys.stderr)
         return
+    if a.readme is not None:
+        from lf_torchrl.reporting.readme import write_readme
+
+        study = None if a.replication is None else Path(a.replication)
+        changed = write_readme(Path(a.readme), Path(a.grid), study)
+        print(f"lf-report: {a.readme}'s generated blocks {'written' if changed else 'unchanged'}", file=sys.stderr)
+        return
     if a.replication is not None:
         from lf_torchrl.reporting.replication import replication_report
 
@@ -210,12 +217,6 @@ def main(argv: list[str] | None = None) -> None:
                 f"{column}: {sum(c['replicates'] for c in told)} of {len(told)} capture claims replicate",
                 file=sys.stderr,
             )
-        return
-    if a.readme is not None:
-        from lf_torchrl.reporting.readme import write_readme
-
-        changed = write_readme(Path(a.readme), Path(a.grid))
-        print(f"lf-report: {a.readme}'s results block {'written' if changed else 'unchanged'}", file=sys.stderr)
         return
     if a.sweep is None:
         raise ValueError(
