@@ -186,3 +186,16 @@ def test_it_learns(name: str, tmp_path) -> None:
     trained, random = result["trained"]["captures"], result["random"]["captures"]
     print(f"{name}: {trained} captures against random's {random} ({trained / random:.1f}x)")
     assert trained >= check.over_random * random
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_a_config_it_cannot_serve_is_refused_at_start_naming_the_key(name: str, tmp_path, monkeypatch) -> None:
+    cls = ALGORITHMS[name]
+    flipped = str(not cls.centralised).lower()
+    with pytest.raises(ValueError, match=rf"algo\.centralised={not cls.centralised} contradicts algo\.name={name}"):
+        run(cfg_of(name, f"algo.centralised={flipped}"), tmp_path / "flipped")
+    monkeypatch.setattr(cls, "commands", False)  # an algorithm that cannot send the command: COM refused, non-COM not
+    with pytest.raises(ValueError, match=rf"algo={name} cannot send the leader's command"):
+        run(cfg_of(name, "reward=case2"), tmp_path / "com")
+    cls.check(cfg_of(name, "reward=noncom").algo, commands=False)
+    assert not (tmp_path / "flipped").exists() and not (tmp_path / "com").exists()
