@@ -1,4 +1,4 @@
-"""The on-policy pilot's figure (issue 24): greedy captures per episode against env-steps and against wall time
+"""A pilot's figure (the on-policy pilot, the max-entropy pilot): greedy captures per episode against env-steps and
 per seed, MAPPO, IPPO and MADDPG on the same axes, case 2 and case 1; its data beside it as JSON.
 
     python scripts/ppo_pilot_figure.py [studies/ppo_pilot] [studies/paper_grid]
@@ -23,7 +23,7 @@ import matplotlib.pyplot as plt
 
 ORDER = ["case2", "case1", "case3", "noncom"]  # the settings, in the pilot's order
 PAPER_STEPS = 2_250_000  # MADDPG's budget: 45,000 episodes of 50 steps
-COLORS = {"mappo": "tab:blue", "ippo": "tab:orange", "maddpg": "tab:green"}
+COLORS = {"mappo": "tab:blue", "ippo": "tab:orange", "maddpg": "tab:green", "masac": "tab:red", "isac": "tab:purple"}
 
 
 def curve(run_dir: Path) -> dict | None:
