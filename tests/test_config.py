@@ -5,6 +5,7 @@ from hydra import compose, initialize_config_dir
 from hydra.errors import ConfigCompositionException
 from omegaconf.errors import ValidationError
 
+from lf_torchrl.algorithms import ALGORITHMS
 from lf_torchrl.config import CONF_DIR, make_env, register_configs
 from lf_torchrl.env.config import reward_case
 
@@ -125,6 +126,7 @@ def test_help_offers_the_groups_a_user_picks_and_not_the_schemas() -> None:
     )
     assert out.returncode == 0, out.stderr
     groups = out.stdout.split("== Configuration groups ==")[1].split("== Config ==")[0]
-    assert "algo: iddpg, ippo, maddpg, mappo\n" in groups and "reward: case1, case2, case3, noncom\n" in groups
+    algos = ", ".join(sorted(ALGORITHMS))  # one conf/algo/<name>.yaml per registered algorithm
+    assert f"algo: {algos}\n" in groups and "reward: case1, case2, case3, noncom\n" in groups
     assert "schema" not in groups and "algo_experiment" not in groups
     assert "seed: 0" in out.stdout  # the composed config follows

@@ -235,7 +235,7 @@ def _stops_and_resumes_to(straight: Path, summary: dict, *overrides: str) -> Non
     assert run(tiny_cfg(*overrides, "experiment.stop_after_batches=3"), stopped) is None
     assert run(tiny_cfg(*overrides, "resume=auto"), stopped)["final_eval"] == summary["final_eval"]
     assert metric_rows(stopped) == metric_rows(straight)
-    a, b = (checkpoint.load(d / "checkpoint.pt") for d in (stopped, straight))
+    a, b = (checkpoint.load(d / "checkpoint.pt")["algorithm"] for d in (stopped, straight))
     for part in ("actor", "values"):
         for key in a[part]:
             assert a[part][key].equal(b[part][key]), (part, key)

@@ -81,7 +81,7 @@ def test_a_checkpoint_that_would_run_code_is_refused_and_runs_none(tmp_path: Pat
     run(tiny_cfg("experiment.stop_after_batches=4"), run_dir)
     path = run_dir / checkpoint.CHECKPOINT
     good = checkpoint.load(path)  # what the run wrote loads as it is
-    assert good["format"] == checkpoint.FORMAT and "loss" in good
+    assert good["format"] == checkpoint.FORMAT and "loss" in good["algorithm"]
     torch.save({**good, "metrics": Payload(marker)}, path, pickle_protocol=pickle.DEFAULT_PROTOCOL)
     with pytest.raises(checkpoint.CheckpointError, match=f"{path}: not a readable checkpoint"):
         checkpoint.load(path)
