@@ -103,3 +103,22 @@ def test_lf_report_names_a_foreign_config_in_one_line(tmp_path: Path, trained_ru
         f"lf-report: error: {sweep}/other_tool/config.yaml: not an lf-train run's config (no key 'reward'); "
         f"move it out of {sweep}"
     ]
+
+
+def test_a_checkpoint_from_before_the_algorithm_key_resumes_as_it_would_have(tmp_path: Path) -> None:
+    """Checkpoints written before the algorithm's state had its own key spread it beside the run's keys; one of those
+    resumes bit for bit as the run itself would have."""
+    run(tiny_cfg("experiment.save_buffer=true"), tmp_path / "straight")
+    run(tiny_cfg("experiment.save_buffer=true", "experiment.stop_after_batches=4"), tmp_path / "old")
+    path = tmp_path / "old" / checkpoint.CHECKPOINT
+    payload = torch.load(path, map_location="cpu", weights_only=False)
+    flat = {k: v for k, v in payload.items() if k != "algorithm"} | payload["algorithm"]  # the old layout
+    torch.save(flat, path)
+    assert "loss" in torch.load(path, weights_only=False) and "algorithm" in checkpoint.load(path)
+    run(tiny_cfg("experiment.save_buffer=true", "resume=auto"), tmp_path / "old")
+    a, b = (
+        checkpoint.load(d / checkpoint.CHECKPOINT)["algorithm"]["loss"]
+        for d in (tmp_path / "straight", tmp_path / "old")
+    )
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert metric_rows(tmp_path / "straight") == metric_rows(tmp_path / "old")
