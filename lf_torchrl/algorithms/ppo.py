@@ -89,7 +89,9 @@ class MAPPO(OnPolicy):
     numerics: ClassVar[int] = 3
     actor_state: ClassVar[str] = "actor"
     counters: ClassVar[tuple[str, ...]] = ("gradient_steps",)
-    learns: ClassVar[LearningCheck] = LearningCheck(("experiment=ppo", "experiment.episodes=2000"), 4.0)
+    # 5,000 episodes of its protocol: its pilot's and replicate's greedy captures are 20-35x random's there (at 2,000
+    # episodes, 1.1-1.2x: too early)
+    learns: ClassVar[LearningCheck] = LearningCheck(("experiment=ppo", "experiment.episodes=5000"), 4.0)
 
     @classmethod
     def check(cls, cfg: DictConfig, commands: bool) -> None:
