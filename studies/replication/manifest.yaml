@@ -27,6 +27,7 @@ interim_looks: []  # every look at a cell's results before all its seeds were in
 study_looks:  # every report of the study before all its cells were in
   - {date: 2026-12-21, cells_in: [paper/case2, mappo/case2, mappo/noncom, mappo/case1, mappo/case3]}
   - {date: 2026-12-22, cells_in: [paper/case2, paper/noncom, mappo/case2, mappo/noncom, mappo/case1, mappo/case3]}
+  - {date: 2026-12-22, cells_in: [paper/case2, paper/noncom, paper/case3, mappo/case2, mappo/noncom, mappo/case1, mappo/case3]}
 trainings:  # each column's trainings, each a stratum of the replication table (lf-report replication=studies/replication)
   paper:
     - {name: grid, sweep: studies/paper_grid, algo: maddpg}
