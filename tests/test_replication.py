@@ -63,6 +63,8 @@ def test_a_third_training_says_which_of_the_first_two_is_the_outlier(tmp_path: P
     assert gap["setting"] == "case2" and gap["gap"]["p"] < 0.05
     assert gap["later"][0]["side"] == "like retrained, unlike grid"
     assert "like retrained, unlike grid" in (s / "results.md").read_text()
+    assert list(gap["footings"]) == ["grid", "retrained", "replicate"]  # each training's footings, beside the verdict
+    assert "Footings: grid: " in (s / "results.md").read_text()
 
 
 def curve_run(path: Path, rows: list[tuple[int, float, float]]) -> None:

@@ -37,6 +37,7 @@ class Training:
     name: str
     table: dict[str, dict]  # per_setting's table of its runs
     settings: tuple[str, ...]  # the settings it trained
+    footings: tuple[str, ...] = ()  # what trained its runs (their provenance), each footing once
 
 
 def load_trainings(study: Path, root: Path) -> dict[str, list[Training]]:
@@ -61,7 +62,9 @@ def load_trainings(study: Path, root: Path) -> dict[str, list[Training]]:
             table = per_setting([r for r in runs if r.eval is not None])
             wanted = tuple(e.get("settings") or SETTINGS)
             trained = tuple(s for s in wanted if table[s]["seeds"])
-            out.setdefault(column, []).append(Training(e.get("name", sweep), table, trained))
+            kept = [r for r in runs if r.eval is not None and r.reward in trained]
+            footings = tuple(sorted({(r.provenance or {}).get("footing", "unrecorded") for r in kept}))
+            out.setdefault(column, []).append(Training(e.get("name", sweep), table, trained, footings))
     return out
 
 
@@ -128,7 +131,18 @@ def gap_reading(trainings: list[Training]) -> list[dict]:
             else:
                 side = "unlike both"
             seen.append({"training": t.name, "against_first": a, "against_second": b, "side": side})
-        out.append({"setting": s, "first": first.name, "second": second.name, "gap": gap[0], "later": seen})
+        involved = [first, second, *(t for t in later if s in t.settings)]
+        footings = {t.name: t.footings for t in involved}
+        out.append(
+            {
+                "setting": s,
+                "first": first.name,
+                "second": second.name,
+                "gap": gap[0],
+                "later": seen,
+                "footings": footings,
+            }
+        )
     return out
 
 
@@ -259,6 +273,9 @@ def replication_report(study: Path, root: Path | None = None) -> dict:
                     f"{t['against_second']['diff']:+,.0f} (p {t['against_second']['p']:.2g}): {t['side']}."
                     for t in g["later"]
                 )
+                + " Footings: "
+                + "; ".join(f"{n}: {', '.join(f) or 'unrecorded'}" for n, f in g["footings"].items())
+                + "."
             )
         if gaps:
             lines.append("")
