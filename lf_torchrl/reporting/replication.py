@@ -287,9 +287,10 @@ def replication_report(study: Path, root: Path | None = None) -> dict:
         lines += [
             f"## {off} and {on} on one basis",
             "",
-            f"Both trained by one commit on one machine, as 10-seed populations at one thread, beside one other such "
-            f"training; greedy captures per episode of the in-training evaluation (seed means), and the wall time "
-            f"{on} takes to reach {off}'s final captures over {off}'s whole run (median over the seeds that reach it).",
+            f"Both trained by the commit and on the machine the manifest names, as populations in one process each; "
+            f"greedy captures per episode of the in-training evaluation (seed means), and the wall time {on} takes to "
+            f"reach {off}'s final captures over {off}'s whole run (median over the seeds that reach it), wall times "
+            "as the runs record them (their provenance has the threads and the footing).",
             "",
             f"| setting | env-steps a seed ({off}, {on}) | {off} final | {off} at {on}'s env-steps | {on} final | "
             f"{on}'s time to {off}'s final / {off}'s time | seeds that never reach it |",
