@@ -37,6 +37,8 @@ def test_a_claim_that_holds_in_every_training_replicates(tmp_path: Path) -> None
     c = claim(out, "case2 captures more than non-COM")
     assert c["replicates"] and [own[2] for own in c["own"]] == [True, True]
     assert not claim(out, "case1 captures more than non-COM")["replicates"]  # no effect anywhere
+    leader = next(c for c in out["paper"]["shares"] if c["claim"] == "case1: most captures are the leader's")
+    assert [n for n, _, _ in leader["own"]] == ["grid", "again"] and not leader["replicates"]  # a 0.05 share
     text = (s / "results.md").read_text()
     assert "| case2 captures more than non-COM | grid: yes" in text and "| **yes** |" in text
     assert out["paper"]["settings"]["case2"]["components"]["between"] > 0  # 1500 against 1400

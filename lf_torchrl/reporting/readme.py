@@ -62,7 +62,7 @@ def results_block(grid: Path) -> str:
 
 def replication_block(study: Path) -> str:
     """The replication block's text (markers included) for the study at `study` (its manifest's trainings)."""
-    from lf_torchrl.reporting.replication import claim_rows, gap_reading, load_trainings
+    from lf_torchrl.reporting.replication import claim_rows, gap_reading, load_trainings, share_rows
 
     columns = load_trainings(study, Path.cwd())
     lines = [
@@ -71,8 +71,9 @@ def replication_block(study: Path) -> str:
         "holds on the pooled seeds with training as a stratum (Holm over the column's capture claims) and its "
         "effect has the same sign in every training.",
         "",
-        "| column | trainings (settings trained, if not all four) | capture claims that replicate |",
-        "| --- | --- | --- |",
+        "| column | trainings (settings trained, if not all four) | capture claims that replicate | "
+        "who-captures claims that hold in every training |",
+        "| --- | --- | --- | --- |",
     ]
     notes = []
     for column, trainings in columns.items():
@@ -81,7 +82,12 @@ def replication_block(study: Path) -> str:
         named = ", ".join(
             t.name if len(t.settings) == len(SETTINGS) else f"{t.name} ({', '.join(t.settings)})" for t in trainings
         )
-        lines.append(f"| {column} | {named} | {len(held)} of {len(claims)}{': ' if held else ''}{'; '.join(held)} |")
+        shares = [c for c in share_rows(trainings) if len(c["own"]) > 1]
+        kept = [c["claim"] for c in shares if c["replicates"]]
+        lines.append(
+            f"| {column} | {named} | {len(held)} of {len(claims)}{': ' if held else ''}{'; '.join(held)} | "
+            f"{len(kept)} of {len(shares)}{': ' if kept else ''}{'; '.join(kept)} |"
+        )
         for g in gap_reading(trainings):
             sides = "; ".join(f"the {t['training']}: {t['side']}" for t in g["later"])
             notes.append(

@@ -5,8 +5,8 @@ sweeps relative to the repository root or absolute). For each setting: every tra
 interval, the between-training variance against the within-training (seed) variance and the F test that the
 trainings differ; over the settings, a test of training x setting. For each claim: each training's own verdict,
 and whether it **replicates**: it holds on the pooled seeds with training as a stratum (Holm over the column's
-claims) and its effect has the same sign in every training (`inference.replicates`). Written to
-`<study>/results.md`.
+claims) and its effect has the same sign in every training (`inference.replicates`); a claim of who captures, when
+it holds in every training of all four settings. Written to `<study>/results.md`.
 """
 
 from __future__ import annotations
@@ -21,8 +21,18 @@ import yaml
 
 from lf_torchrl.reporting import inference as inf
 from lf_torchrl.reporting.readings import welch_rows
-from lf_torchrl.reporting.results import ALPHA, SETTINGS, load_runs, mean_ci, per_setting, welch
+from lf_torchrl.reporting.results import (
+    ALPHA,
+    FOLLOWERS_CONTRAST,
+    SETTINGS,
+    claims,
+    load_runs,
+    mean_ci,
+    per_setting,
+    welch,
+)
 
+SHARE_CLAIMS = ("case1: most captures are the leader's", FOLLOWERS_CONTRAST)
 CAPTURE_CLAIMS = [
     ("case1", "noncom"),
     ("case2", "noncom"),
@@ -89,6 +99,20 @@ def claim_rows(trainings: list[Training]) -> list[dict]:
     for c, p in zip(out, adjusted, strict=True):
         c["p_holm"] = p
         c["replicates"] = bool(c["pooled"] and len(c["own"]) > 1 and p < ALPHA and c["pooled"]["same_sign"])
+    return out
+
+
+def share_rows(trainings: list[Training]) -> list[dict]:
+    """Per share claim (who captures): each training's own verdict, its test as `results.claims` runs it (unadjusted);
+    it replicates when it holds in every training of all four settings, and there are two or more."""
+    full = [t for t in trainings if set(t.settings) == set(SETTINGS)]
+    out = []
+    for name in SHARE_CLAIMS:
+        own = []
+        for t in full:
+            c = next(c for c in claims(t.table) if c["claim"] == name)
+            own.append((t.name, c["p"], c["holds"]))
+        out.append({"claim": name, "own": own, "replicates": len(own) > 1 and all(h for _, _, h in own)})
     return out
 
 
@@ -259,6 +283,20 @@ def replication_report(study: Path, root: Path | None = None) -> dict:
             f"training replicate in the {column} column.",
             "",
         ]
+        shares = share_rows(trainings)
+        out[column]["shares"] = shares
+        lines += [
+            "Who captures: each training of all four settings with its own verdict (the test the paper's claims use, "
+            "unadjusted); a claim replicates when it holds in every one of them.",
+            "",
+            "| claim | each training's own verdict (one-sided p) | replicates |",
+            "| --- | --- | --- |",
+        ]
+        for c in shares:
+            own = "; ".join(f"{n}: {'yes' if h else 'no'} ({p:.2g})" for n, p, h in c["own"]) or "-"
+            verdict = "**yes**" if c["replicates"] else "no" if len(c["own"]) > 1 else "one training"
+            lines.append(f"| {c['claim']} | {own} | {verdict} |")
+        lines.append("")
         gaps = gap_reading(trainings)
         out[column]["gaps"] = gaps
         if gaps:
