@@ -106,6 +106,13 @@ def register(cls: type[Algorithm]) -> type[Algorithm]:
     return cls
 
 
+def refuse_unless(cfg: DictConfig, rules: dict[str, bool]) -> None:
+    """Refuse the first `algo.<key>` whose rule is false, naming it: an algorithm's own `check` of its keys."""
+    for key, ok in rules.items():
+        if not ok:
+            raise ValueError(f"algo.{key}={cfg[key]!r} is not allowed (algo={cfg.name})")
+
+
 def weight_generators(seeds: list[int]) -> list[torch.Generator]:
     """One CPU generator a seed, seeded with it: a seed's first draws are its networks' weights."""
     return [torch.Generator().manual_seed(s) for s in seeds]

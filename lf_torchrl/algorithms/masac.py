@@ -40,7 +40,7 @@ from tensordict.nn import TensorDictModuleBase
 from torch import nn
 from torchrl.envs.utils import ExplorationType, exploration_type
 
-from lf_torchrl.algorithms.base import LearningCheck, OffPolicy, OffPolicyConfig, register
+from lf_torchrl.algorithms.base import LearningCheck, OffPolicy, OffPolicyConfig, refuse_unless, register
 from lf_torchrl.algorithms.networks import (
     FORCE,
     AgentEnsemble,
@@ -365,9 +365,7 @@ class MASAC(OffPolicy):
             "command_target_entropy": 0 <= cfg.command_target_entropy <= 1,
             "grad_clip": cfg.grad_clip > 0,
         }
-        for key, ok in rules.items():
-            if not ok:
-                raise ValueError(f"algo.{key}={cfg[key]!r} is not allowed (algo={cfg.name})")
+        refuse_unless(cfg, rules)
 
     def __init__(self, cfg: DictConfig, env: LeaderFollowerEnv, seeds: list[int]) -> None:
         super().__init__(cfg, env, seeds)

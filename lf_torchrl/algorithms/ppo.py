@@ -31,7 +31,7 @@ from torchrl.envs.transforms import DoneTransform
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
-from lf_torchrl.algorithms.base import LearningCheck, LearningError, OnPolicy, OnPolicyConfig, register
+from lf_torchrl.algorithms.base import LearningCheck, LearningError, OnPolicy, OnPolicyConfig, refuse_unless, register
 from lf_torchrl.algorithms.networks import JointLayout, agent_slots
 from lf_torchrl.algorithms.ppo_policy import (
     GROUPS,
@@ -107,9 +107,7 @@ class MAPPO(OnPolicy):
             "max_grad_norm": cfg.max_grad_norm > 0,
             "value_scale": cfg.value_scale > 0,
         }
-        for key, ok in rules.items():
-            if not ok:
-                raise ValueError(f"algo.{key}={cfg[key]!r} is not allowed (algo={cfg.name})")
+        refuse_unless(cfg, rules)
 
     def __init__(self, cfg: DictConfig, env: LeaderFollowerEnv, seeds: list[int]) -> None:
         super().__init__(cfg, env, seeds)
