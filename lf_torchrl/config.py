@@ -30,6 +30,7 @@ class ExperimentConfig:
     steps_per_batch: int = 50  # env steps per collector batch (frames_per_batch = num_envs * this)
     eval_every_episodes: int = 2_500  # short deterministic evaluation during training (0: off)
     eval_games: int = 200  # games (one episode each) of that evaluation
+    channel_curves: bool = False  # COM: the channel card's entries of each seed at that evaluation, card_* columns
     checkpoint_every_episodes: int = 5_000
     save_buffer: bool = False  # put the replay buffer in checkpoints (needed for bit-exact resume)
     seeds: int = 1  # seeds seed .. seed + seeds - 1 trained together in one process, each into its own run dir

@@ -167,3 +167,54 @@ def channel_info_keys() -> tuple[str, ...]:
     from lf_torchrl.reporting.cards import INFORMATION
 
     return INFORMATION
+
+
+def test_the_divergences_against_torch_and_known_mixtures() -> None:
+    from torch.distributions import Independent, Normal, kl_divergence
+
+    g = torch.Generator().manual_seed(0)
+    loc, scale = torch.randn(N_COMMANDS, 5, 3, 2, generator=g), torch.rand(N_COMMANDS, 5, 3, 2, generator=g) + 0.2
+    dist = [Independent(Normal(loc[c], scale[c]), 1) for c in range(N_COMMANDS)]
+    pairs = [kl_divergence(dist[c], dist[d]).mean() for c in range(N_COMMANDS) for d in range(N_COMMANDS) if c != d]
+    got = channel.listening_kl(loc, scale, samples=256)
+    assert got["listening_kl"] == pytest.approx(float(torch.stack(pairs).mean()) / np.log(2), rel=1e-5)
+    assert 0 < got["influence_kl"] < np.log2(N_COMMANDS)
+    same = channel.listening_kl(loc[:1].expand_as(loc), scale[:1].expand_as(scale))
+    assert same["listening_kl"] == pytest.approx(0, abs=1e-6) and same["influence_kl"] == pytest.approx(0, abs=1e-6)
+    apart = torch.arange(N_COMMANDS, dtype=torch.float32).view(-1, 1, 1, 1).expand(-1, 4, 2, 2) * 100
+    # seven distributions that never overlap: a uniform command is read off the action exactly, log2 7 bits
+    assert channel.listening_kl(apart, torch.ones_like(apart))["influence_kl"] == pytest.approx(np.log2(7), abs=1e-4)
+
+
+class Stochastic(Scripted):
+    """`Scripted` with Gaussian followers: the mean of their force is 3x the push they would make, scale 0.5."""
+
+    def distributions(self, td: TensorDictBase) -> TensorDictBase:
+        forces = self(td.clone()).get(("followers", "action"))
+        params = {"followers": {"action": {"loc": 3 * forces, "scale": torch.full_like(forces, 0.5)}}}
+        td.set("params", params)
+        return td
+
+
+def test_a_stochastic_listener_influences_by_its_distributions_and_a_deaf_one_not_at_all() -> None:
+    e = env()
+    listens = channel.card(Stochastic(e, listen=True), e, seed=1, shuffles=10)
+    deaf = channel.card(Stochastic(e, listen=False), e, seed=1, shuffles=10)
+    assert listens["influence_kl"] > 1.0 and listens["listening_kl"] > 10  # pushes 3 apart at scale 0.5
+    assert deaf["influence_kl"] == pytest.approx(0, abs=1e-6) and deaf["listening_kl"] == 0
+    assert "influence_kl" not in channel.card(Scripted(e, listen=True), e, seed=1, shuffles=10)  # deterministic
+
+
+def test_the_curve_entries_of_a_team_are_its_card() -> None:
+    from lf_torchrl.evaluation.captures import greedy_rollout
+
+    e = env()
+    team = Stochastic(e, listen=True)
+    got = channel.curve_entries(greedy_rollout(team, e, 1), team, e, shuffles=10)
+    card = channel.card(team, e, seed=1, shuffles=10)
+    assert len(got) == 1
+    for key in ("speaker_consistency", "signalling_bearing", "signalling_sight", "coordination"):
+        assert got[0][key] == card[key]["bits"] and got[0][f"{key}_null95"] >= 0
+    for key in ("listening", "influence", "listening_kl"):
+        assert got[0][key] == pytest.approx(card[key], rel=1e-6)
+    assert got[0]["influence_kl"] == pytest.approx(card["influence_kl"], rel=1e-3)  # other Monte Carlo draws

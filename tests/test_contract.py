@@ -199,3 +199,23 @@ def test_a_config_it_cannot_serve_is_refused_at_start_naming_the_key(name: str, 
         run(cfg_of(name, "reward=case2"), tmp_path / "com")
     cls.check(cfg_of(name, "reward=noncom").algo, commands=False)
     assert not (tmp_path / "flipped").exists() and not (tmp_path / "com").exists()
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_its_channel_curves_move_no_digit(name: str, tmp_path) -> None:
+    """The channel card at each evaluation (experiment.channel_curves) reads the evaluation's games and draws from
+    no generator of the run: the same weights and metrics with and without, and card_* columns on the eval rows."""
+    run(cfg_of(name, "reward=case2"), tmp_path / "plain")
+    run(cfg_of(name, "reward=case2", "experiment.channel_curves=true"), tmp_path / "curves")
+    a = tensors(checkpoint.load(tmp_path / "plain" / checkpoint.CHECKPOINT))
+    b = tensors(checkpoint.load(tmp_path / "curves" / checkpoint.CHECKPOINT))
+    assert a.keys() == b.keys()
+    # every tensor but the replay storage's (its rows past the filled ones are uninitialised memory): the
+    # weights, optimizers, temperatures, generators' states and the game's state
+    assert [k for k in a if not k.startswith("buffer") and not torch.equal(a[k], b[k])] == []
+    plain, curves = metric_rows(tmp_path / "plain"), metric_rows(tmp_path / "curves")
+    assert plain == [{k: v for k, v in row.items() if not k.startswith("card_")} for row in curves]
+    evaluated = [row for row in curves if row["eval_captures_per_episode"]]
+    assert evaluated and all(float(row["card_signalling_bearing"]) >= 0 for row in evaluated)
+    stochastic = ALGORITHMS[name].__name__ not in ("MADDPG", "IDDPG")
+    assert all(bool(row.get("card_influence_kl")) == stochastic for row in evaluated)

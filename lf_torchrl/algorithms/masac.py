@@ -178,6 +178,20 @@ class SoftPolicy(TensorDictModuleBase):
         self.in_keys = [("leader", "observation"), ("followers", "observation")]
         self.out_keys = [("leader", "action"), ("followers", "action")] + ([("leader", "command")] if commands else [])
 
+    def distributions(self, td: TensorDictBase) -> TensorDictBase:
+        """`td` with each group's force distribution, the Normal before tanh ("params", group, "action", "loc" |
+        "scale"): what the channel card's divergences read."""
+        layout, M = self.actors.layout, self.actors.n_seeds
+        heads = Heads.of(self.actors(padded_obs(td, layout, M)), layout.n_agents)
+        loc, scale = (
+            t.transpose(1, 2).flatten(0, 1).reshape(*td.batch_size, layout.n_agents, FORCE)
+            for t in (heads.mean, heads.std)
+        )  # [M, A, B, 2] -> [.., A, 2]
+        groups = {"leader": slice(0, 1), "followers": slice(1, None)}
+        params = {g: {"action": {"loc": loc[..., s, :], "scale": scale[..., s, :]}} for g, s in groups.items()}
+        td.set("params", TensorDict(params, td.batch_size))
+        return td
+
     def forward(self, td: TensorDictBase) -> TensorDictBase:
         layout, M = self.actors.layout, self.actors.n_seeds
         greedy = exploration_type() in (ExplorationType.DETERMINISTIC, ExplorationType.MODE)

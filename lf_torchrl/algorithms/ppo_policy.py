@@ -149,6 +149,11 @@ class PPOPolicy(TensorDictModuleBase):
         self.in_keys = [("leader", "observation"), ("followers", "observation")]
         self.out_keys = [k for h in heads.values() for k in h.out_keys]  # actions and their log-probs
 
+    def distributions(self, td: TensorDictBase) -> TensorDictBase:
+        """`td` with each group's force distribution, the Normal before tanh ("params", group, "action", "loc" |
+        "scale"), and the leader's command logits: what the channel card's divergences read."""
+        return self.params(td)
+
     def forward(self, td: TensorDictBase) -> TensorDictBase:
         self.params(td)
         greedy = exploration_type() in (ExplorationType.DETERMINISTIC, ExplorationType.MODE)

@@ -50,7 +50,12 @@ def per_seed_capture_stats(
     policy: TensorDictModuleBase, env: LeaderFollowerEnv, seed: int, episodes: int = 1
 ) -> list[dict]:
     """`capture_stats` of each seed's games of a population's env (seed-major), in seed order."""
-    counts, seen, _ = _play(policy, env, seed, episodes, 0)
+    return per_seed_stats(greedy_rollout(policy, env, seed, episodes), env, episodes)
+
+
+def per_seed_stats(rollout: TensorDictBase, env: LeaderFollowerEnv, episodes: int = 1) -> list[dict]:
+    """`per_seed_capture_stats` of a greedy rollout already played (`greedy_rollout`)."""
+    counts, seen, _ = _counts(rollout, env, episodes, 0)
     G = env.games_per_seed
     return [
         _summarize(counts[:, m * G : (m + 1) * G], seen[m * G : (m + 1) * G], env.cfg.max_steps)
@@ -77,7 +82,10 @@ def captured(td: TensorDictBase) -> torch.Tensor:
 
 def _play(policy, env: LeaderFollowerEnv, seed: int, episodes: int, record: int):
     """Greedy episodes: captures [episodes, B, 1 + n] (leader, followers), steps seeing the prey [B, n], paths."""
-    td = greedy_rollout(policy, env, seed, episodes)
+    return _counts(greedy_rollout(policy, env, seed, episodes), env, episodes, record)
+
+
+def _counts(td: TensorDictBase, env: LeaderFollowerEnv, episodes: int, record: int):
     T = env.cfg.max_steps
     per_episode = captured(td).float().unflatten(1, (episodes, T)).sum(2).transpose(0, 1)  # [episodes, B, 1 + n]
     seen = td["next", "followers", "sees_prey"][..., 0].float().sum(1)  # [B, n]

@@ -11,7 +11,11 @@ communication"; Jaques et al. 2019), from greedy episodes of the team:
   follower's actor every one of the seven commands. Listening is the mean spread of its force across commands
   (the mean distance between the forces two commands give), influence the mean distance of the force under a
   command from the mean force over commands. Both read the actor alone, so the command's physical push, which
-  the capture interventions of `lf-analyze` mix in, plays no part.
+  the capture interventions of `lf-analyze` mix in, plays no part. For a stochastic actor (one whose policy
+  gives its force distributions, `distributions`) the same two as divergences of the action distributions, in
+  bits: listening the mean KL between two commands' distributions, influence the information between a uniformly
+  drawn command and the action, E_c KL(pi(.|c) || mean_c' pi(.|c')) (Jaques et al.'s causal influence with every
+  command equally likely), estimated by Monte Carlo from each command's own distribution.
 
 Every information estimate is in bits, Miller-Madow bias-corrected, beside a permutation null (the same estimate
 with the command shuffled over the samples); listening and influence beside the same measures with the
@@ -84,7 +88,12 @@ def episodes(policy: TensorDictModuleBase, env: LeaderFollowerEnv, seed: int) ->
     """One greedy episode of every game of `env` (a COM setting), kept for the card."""
     if not env.commands:
         raise ValueError(f"reward={env.reward_cfg.name}: non-COM has no commands to read")
-    td = greedy_rollout(policy, env, seed).transpose(0, 1).contiguous()  # [T, B]
+    return read_episodes(greedy_rollout(policy, env, seed), env, policy.in_keys)
+
+
+def read_episodes(rollout: TensorDictBase, env: LeaderFollowerEnv, in_keys: list) -> Episodes:
+    """What the card reads of a greedy rollout [games, T] of `env`'s games."""
+    td = rollout.transpose(0, 1).contiguous()  # [T, B]
     followers, prey = td["followers", "position"], td["prey_position"]
     return Episodes(
         sent=td["leader", "command"][:, :, 0].argmax(-1).cpu().numpy(),
@@ -94,8 +103,18 @@ def episodes(policy: TensorDictModuleBase, env: LeaderFollowerEnv, seed: int) ->
         sees=(td["followers", "observation"][..., env.observation_layout("followers")["prey_visible"]][..., 0] > 0)
         .cpu()
         .numpy(),
-        states=td.flatten(0, 1).select(*policy.in_keys),
+        states=td.flatten(0, 1).select(*in_keys),
     )
+
+
+def _told(states: TensorDictBase, command_slice: slice, c: int) -> TensorDictBase:
+    """`states` with every follower's observation of the command replaced by command `c`."""
+    td = states.clone()
+    obs = td.get(("followers", "observation")).clone()
+    obs[..., command_slice] = 0.0
+    obs[..., command_slice.start + c] = 1.0
+    td.set(("followers", "observation"), obs)
+    return td
 
 
 def forces_under_each_command(
@@ -105,13 +124,51 @@ def forces_under_each_command(
     out = []
     with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
         for c in range(N_COMMANDS):
-            td = states.clone()
-            obs = td.get(("followers", "observation")).clone()
-            obs[..., command_slice] = 0.0
-            obs[..., command_slice.start + c] = 1.0
-            td.set(("followers", "observation"), obs)
-            out.append(policy(td).get(("followers", "action")).clamp(-1, 1))
+            out.append(policy(_told(states, command_slice, c)).get(("followers", "action")).clamp(-1, 1))
     return torch.stack(out)
+
+
+def distributions_under_each_command(
+    policy: TensorDictModuleBase, states: TensorDictBase, command_slice: slice
+) -> tuple[torch.Tensor, torch.Tensor] | None:
+    """The followers' force distributions (the Normal before tanh: loc and scale [7, N, n, 2]) with every follower
+    told each command in turn; None for a policy that gives none (a deterministic actor)."""
+    give = getattr(policy, "distributions", None)
+    if give is None:
+        return None
+    locs, scales = [], []
+    with torch.no_grad():
+        for c in range(N_COMMANDS):
+            p = give(_told(states, command_slice, c)).get(("params", "followers", "action"))
+            locs.append(p["loc"].float())
+            scales.append(p["scale"].float())
+    return torch.stack(locs), torch.stack(scales)
+
+
+def listening_kl(loc: torch.Tensor, scale: torch.Tensor, samples: int = 32, seed: int = 0) -> dict[str, float]:
+    """From diagonal Normals under each command [7, N, n, d] (the force before tanh: a KL is the same after it,
+    tanh being one-to-one): the mean KL between two commands' distributions (listening) and the mean KL of a
+    command's distribution from the mixture over commands (influence, Monte Carlo with `samples` draws from each
+    distribution), both in bits."""
+    k = loc.shape[0]
+    var = scale.pow(2)
+    ratio = var.unsqueeze(1) / var.unsqueeze(0)  # [7, 7, N, n, d]: var_c / var_c'
+    gap = (loc.unsqueeze(1) - loc.unsqueeze(0)).pow(2) / var.unsqueeze(0)
+    pairs = 0.5 * (ratio + gap - 1 - ratio.log()).sum(-1)  # KL(p_c || p_c') of every ordered pair
+    spread = pairs.sum((0, 1)) / (k * (k - 1))
+    g = torch.Generator(device=loc.device).manual_seed(seed)
+    flat_loc, flat_scale = loc.flatten(1, -2), scale.flatten(1, -2)  # [7, N * n, d]
+    total = 0.0
+    for mu, sd in zip(flat_loc.split(4096, 1), flat_scale.split(4096, 1), strict=True):  # [7, C, d] each
+        eps = torch.randn(*mu.shape[:2], samples, mu.shape[-1], generator=g, device=mu.device)
+        u = mu.unsqueeze(2) + sd.unsqueeze(2) * eps  # [7, C, S, d]: each command's own draws
+        z = (u.unsqueeze(1) - mu[None, :, :, None]) / sd[None, :, :, None]  # scored by every command
+        log_p = (-0.5 * z.pow(2) - sd[None, :, :, None].log() - 0.5 * math.log(2 * math.pi)).sum(-1)  # [7, 7, C, S]
+        own = log_p.diagonal(0, 0, 1).movedim(-1, 0)  # [7, C, S]
+        mixture = torch.logsumexp(log_p, 1) - math.log(k)
+        total += float((own - mixture).mean(-1).sum())
+    influence = total / (k * flat_loc.shape[1])
+    return {"listening_kl": float(spread.mean()) / math.log(2), "influence_kl": influence / math.log(2)}
 
 
 def listening(forces: torch.Tensor) -> dict[str, float]:
@@ -124,21 +181,56 @@ def listening(forces: torch.Tensor) -> dict[str, float]:
     return {"listening": float(spread.mean()), "influence": float(influence.mean())}
 
 
+def information_pairs(ep: Episodes) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The (command, what it is measured against) samples of each information entry of the card."""
+    sent_each = np.repeat(ep.sent[..., None], ep.follower_dir.shape[-1], -1)  # [T, B, n]: what every follower hears
+    return {
+        "speaker_consistency": (ep.sent, ep.leader_dir),
+        "signalling_bearing": (sent_each, ep.prey_bearing),
+        "signalling_sight": (sent_each, ep.sees),
+        "coordination": (sent_each[:-1], ep.follower_dir[1:]),
+    }
+
+
 def card(policy: TensorDictModuleBase, env: LeaderFollowerEnv, seed: int, shuffles: int = 100) -> dict:
     """The channel card of the team `policy` in `env`'s games (one greedy episode of each, from `seed`)."""
     ep = episodes(policy, env, seed)
-    n = ep.follower_dir.shape[-1]
-    sent_each = np.repeat(ep.sent[..., None], n, -1)  # [T, B, n]: the command every follower hears
-    out = {
-        "speaker_consistency": with_null(ep.sent, ep.leader_dir, shuffles, seed),
-        "signalling_bearing": with_null(sent_each, ep.prey_bearing, shuffles, seed),
-        "signalling_sight": with_null(sent_each, ep.sees, shuffles, seed),
-        "coordination": with_null(sent_each[:-1], ep.follower_dir[1:], shuffles, seed),
-    }
-    forces = forces_under_each_command(policy, ep.states, env.observation_layout("followers")["command"])
-    out.update(listening(forces))
+    out = {key: with_null(x, y, shuffles, seed) for key, (x, y) in information_pairs(ep).items()}
+    where = env.observation_layout("followers")["command"]
+    out.update(listening(forces_under_each_command(policy, ep.states, where)))
+    dists = distributions_under_each_command(policy, ep.states, where)
+    if dists is not None:
+        out.update(listening_kl(*dists, seed=seed))
     out["games"], out["steps"] = int(ep.sent.shape[1]), int(ep.sent.shape[0])
     out["sent_frequency"] = np.bincount(ep.sent.ravel(), minlength=N_COMMANDS).tolist()
+    return out
+
+
+def curve_entries(
+    rollout: TensorDictBase, policy: TensorDictModuleBase, env: LeaderFollowerEnv, shuffles: int = 20
+) -> list[dict[str, float]]:
+    """The card of each seed's team from a population's greedy rollout [M * G, T] (seed-major games, as an
+    in-training evaluation plays them), flat for a metrics row: each information entry in bits and its
+    permutation null's 95th percentile (`shuffles` shuffles), listening and influence (and, for a stochastic
+    actor, their divergences). No generator of the run is drawn from: its training is the same with or without."""
+    M = env.n_seeds
+    G = rollout.shape[0] // M
+    eps = [read_episodes(rollout[m * G : (m + 1) * G], env, policy.in_keys) for m in range(M)]
+    states = torch.cat([ep.states for ep in eps])  # seed-major blocks, as the population's policy takes them
+    where = env.observation_layout("followers")["command"]
+    forces = forces_under_each_command(policy, states, where).unflatten(1, (M, -1))  # [7, M, N, n, 2]
+    dists = distributions_under_each_command(policy, states, where)
+    out = []
+    for m, ep in enumerate(eps):
+        row = {}
+        for key, (x, y) in information_pairs(ep).items():
+            got = with_null(x, y, shuffles, m)
+            row[key], row[f"{key}_null95"] = got["bits"], got["null_95"]
+        row.update(listening(forces[:, m]))
+        if dists is not None:
+            loc, scale = (t.unflatten(1, (M, -1))[:, m] for t in dists)
+            row.update(listening_kl(loc, scale, seed=m))
+        out.append(row)
     return out
 
 

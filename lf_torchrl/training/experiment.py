@@ -20,7 +20,8 @@ from tqdm import tqdm
 from lf_torchrl import runtime
 from lf_torchrl.algorithms import algorithm_class
 from lf_torchrl.config import resolve_defaults, seed_config
-from lf_torchrl.evaluation.captures import per_seed_capture_stats
+from lf_torchrl.evaluation.captures import greedy_rollout, per_seed_capture_stats, per_seed_stats
+from lf_torchrl.evaluation.channel import curve_entries
 from lf_torchrl.runtime import mkl
 from lf_torchrl.runtime.threads import FreeCores, Threads, run_threads
 from lf_torchrl.training import checkpoint
@@ -182,8 +183,12 @@ class Experiment:
                     row[key] = v
         every, policy, env = exp.eval_every_episodes, self.parts.algorithm.policy, self.parts.eval_env
         if every and (self.episodes // every > before // every or self.episodes >= exp.episodes):
-            for row, stats in zip(per_seed, per_seed_capture_stats(policy, env, TRAIN_EVAL_SEED), strict=True):
+            rollout = greedy_rollout(policy, env, TRAIN_EVAL_SEED)
+            for row, stats in zip(per_seed, per_seed_stats(rollout, env), strict=True):
                 row.update({f"eval_{k}": stats[k] for k in EVAL_COLUMNS})
+            if exp.channel_curves and env.commands:
+                for row, entries in zip(per_seed, curve_entries(rollout, policy, env), strict=True):
+                    row.update({f"card_{k}": v for k, v in entries.items()})
             log_eval_videos(self.cfg, self.loggers, policy, env, TRAIN_EVAL_SEED, progress.frames)
         for metrics, logger, row in zip(self.metrics, self.loggers, per_seed, strict=True):
             metrics.append(row)

@@ -8,6 +8,7 @@ num_envs: 100
 steps_per_batch: 50
 eval_every_episodes: 2500
 eval_games: 200
+channel_curves: false  # COM: the channel card's cheap entries at each evaluation (card_* columns)
 checkpoint_every_episodes: 5000
 save_buffer: false
 seeds: 1  # seeds trained together in one process (seed .. seed + seeds - 1), one run dir each

@@ -10,6 +10,7 @@ num_envs: 200
 steps_per_batch: 50
 eval_every_episodes: 1000
 eval_games: 200
+channel_curves: false  # COM: the channel card's cheap entries at each evaluation (card_* columns)
 checkpoint_every_episodes: 5000
 save_buffer: false
 seeds: 1  # seeds trained together in one process (seed .. seed + seeds - 1), one run dir each
