@@ -2,6 +2,8 @@
 they are told signal, listen and influence far above the null; the same followers made deaf listen not at all;
 and the bias correction on samples from known joint distributions."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import torch
@@ -218,3 +220,46 @@ def test_the_curve_entries_of_a_team_are_its_card() -> None:
     for key in ("listening", "influence", "listening_kl"):
         assert got[0][key] == pytest.approx(card[key], rel=1e-6)
     assert got[0]["influence_kl"] == pytest.approx(card["influence_kl"], rel=1e-3)  # other Monte Carlo draws
+
+
+def test_emergence_onsets_on_curves_with_known_answers() -> None:
+    from lf_torchrl.reporting.emergence import Curve, column_summary
+
+    frames = [100, 200, 300, 400]
+
+    def curve(seed: int, signalling: list[float], influence: list[float]) -> Curve:
+        entries = {"signalling_bearing": signalling, "signalling_bearing_null95": [0.05] * 4, "influence": influence}
+        return Curve(Path(f"s{seed}"), "case2", "mappo", seed, frames, entries)
+
+    untrained = [{"signalling_bearing": 0.1, "influence": 0.02}, {"signalling_bearing": 0.08, "influence": 0.03}]
+    got = column_summary(
+        [
+            curve(0, [0.09, 0.2, 0.3, 0.4], [0.01, 0.01, 0.05, 0.06]),  # signals at 200, listened to at 300: formed 300
+            curve(1, [0.2, 0.3, 0.3, 0.3], [0.01, 0.02, 0.03, 0.02]),  # signals, never above the influence bar 0.03
+            curve(2, [0.2, 0.05, 0.2, 0.2], [0.1, 0.1, 0.1, 0.1]),  # listened to throughout, signals again from 300
+        ],
+        untrained,
+    )
+    assert got["bars"] == {"signalling_bearing": 0.1, "influence": 0.03}
+    by_seed = {s["seed"]: s for s in got["seeds"]}
+    assert (by_seed[0]["signals_first"], by_seed[0]["listened_first"], by_seed[0]["formed_from"]) == (200, 300, 300)
+    assert by_seed[1]["listened_first"] is None and by_seed[1]["formed_from"] is None
+    assert (by_seed[2]["signals_first"], by_seed[2]["formed_from"]) == (100, 300)
+    assert got["formed"] == 2 and (got["signalling_first"], got["listening_first"], got["together"]) == (1, 0, 1)
+
+
+def test_lf_report_draws_the_emergence_of_a_run_trained_with_channel_curves(tmp_path) -> None:
+    from lf_torchrl.reporting.report import main
+    from lf_torchrl.training.loop import run
+    from runs import tiny_cfg
+
+    run(
+        tiny_cfg("algo=mappo", "reward=case2", "experiment.seeds=2", "experiment.channel_curves=true"),
+        tmp_path / "r_seed0",
+    )
+    main([f"emergence={tmp_path}"])
+    text = (tmp_path / "emergence.md").read_text()
+    assert "| case2 | mappo | 2 |" in text and "| case2 | mappo | 1 |" in text  # the column, and seed 1's row
+    assert (tmp_path / "fig_emergence_mappo.png").stat().st_size > 10_000
+    with pytest.raises(SystemExit):  # a folder without card_* columns: one line naming it
+        main([f"emergence={tmp_path / 'nothing'}"])

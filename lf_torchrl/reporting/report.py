@@ -188,6 +188,7 @@ class ReportArgs:
     against: str | None = None  # the same settings trained another way: per-setting differences
     replication: str | None = None  # a study whose manifest names trainings of the same columns
     cards: str | None = None  # a folder of channel cards (lf-analyze card=...): their summary per setting
+    emergence: str | None = None  # a folder of runs trained with experiment.channel_curves=true: when a language forms
     readme: str | None = None  # a README whose results block to write from `grid` (and replication block, if given)
     grid: str = "studies/paper_grid"  # with readme: the grid the block reports
 
@@ -200,6 +201,13 @@ def main(argv: list[str] | None = None) -> None:
         from lf_torchrl.reporting.cards import write_cards
 
         print(f"lf-report: {write_cards(Path(a.cards))}", file=sys.stderr)
+        return
+    if a.emergence is not None:
+        from lf_torchrl.reporting.emergence import write_emergence
+
+        for (reward, algo), s in sorted(write_emergence(Path(a.emergence)).items()):
+            print(f"{reward} x {algo}: a protocol formed in {s['formed']} of {len(s['seeds'])} seeds", file=sys.stderr)
+        print(f"lf-report: {Path(a.emergence) / 'emergence.md'}", file=sys.stderr)
         return
     if a.readme is not None:
         from lf_torchrl.reporting.readme import write_readme
