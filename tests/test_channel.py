@@ -263,3 +263,32 @@ def test_lf_report_draws_the_emergence_of_a_run_trained_with_channel_curves(tmp_
     assert (tmp_path / "fig_emergence_mappo.png").stat().st_size > 10_000
     with pytest.raises(SystemExit):  # a folder without card_* columns: one line naming it
         main([f"emergence={tmp_path / 'nothing'}"])
+
+
+def test_a_lexicon_agrees_across_teams_of_one_language_and_again_after_relabelling_a_private_one(tmp_path) -> None:
+    e = LeaderFollowerEnv({"comm_force": 0.0, "view_radius": 0.25}, "case2", 0, num_envs=100, seed=0)
+    plain = channel.team_lexicon(Convention(e, list(range(N_COMMANDS))), e, 5)
+    private = channel.team_lexicon(Convention(e, [0, 2, 1, 4, 3, 5, 6]), e, 5)  # left <-> right, down <-> up
+    assert sum(plain["sent"]) == pytest.approx(1) and plain["sent"][0] == plain["sent"][5] == 0  # it names 4 sides
+    assert plain["meaning"][1][0] < -0.5 and plain["meaning"][2][0] > 0.5  # "left": the prey is to the left
+    same = channel.lexicon_stability([plain, plain])
+    assert same["meaning"][1:5] == pytest.approx([1.0] * 4) and same["meaning"][0] is None  # nobody sends "free"
+    mixed = channel.lexicon_stability([plain, private])
+    assert max(mixed["meaning"][1:5]) < 0.5  # as labelled, "left" means left to one team and right to the other
+    assert mixed["meaning_relabelled"][1:5] == pytest.approx([1.0] * 4)  # the same four meanings under other names
+
+
+def test_lf_analyze_writes_the_lexicon_of_a_folder_of_teams(trained_run, tmp_path) -> None:
+    import json
+
+    from lf_torchrl.evaluation.analysis import main
+    from lf_torchrl.evaluation.policies import export
+
+    export(trained_run, tmp_path / "a" / "policy.pt")
+    main([f"lexicon={tmp_path}", "algo=maddpg", "games=8", "threads=1"])
+    got = json.loads((tmp_path / "lexicon_maddpg.json").read_text())
+    (setting,) = got["settings"].values()
+    assert len(setting["teams"]) == 1 and len(setting["teams"][0]["meaning"]) == N_COMMANDS
+    assert (tmp_path / "fig_lexicon_maddpg.png").stat().st_size > 10_000
+    with pytest.raises(SystemExit):  # no team of that algorithm: one line naming the folder
+        main([f"lexicon={tmp_path}", "algo=mappo"])

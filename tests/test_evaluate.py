@@ -121,6 +121,21 @@ def test_video_of_greedy_episodes(trained_run: Path) -> None:
     assert (trained_run / "one.gif").stat().st_size < 1_000_000
 
 
+def test_counterfactual_video_plays_the_same_games_told_free_and_shuffled(trained_run: Path) -> None:
+    from PIL import Image
+
+    from lf_torchrl.evaluation.evaluate import load_trained
+    from lf_torchrl.evaluation.video import write_gif
+
+    main([f"run={trained_run}", "video=1", "counterfactual=1"])
+    with Image.open(trained_run / "counterfactual.gif") as gif:
+        assert gif.n_frames == 50 and gif.size[0] > 2.5 * gif.size[1]  # as sent, told free, shuffled
+    cfg, _, team = load_trained(trained_run)
+    env = LeaderFollowerEnv(cfg.env, cfg.reward, 0, num_envs=8, seed=3)
+    captions = write_gif(trained_run / "cf.gif", team.policy, env, 3, "case1", counterfactual=True, games=1)
+    assert len(captions) == 50 and captions[0].startswith("game 1/1, step  1")
+
+
 def test_per_seed_videos_are_each_seeds_own_games(trained_run: Path) -> None:
     """The in-training video of each seed of a two-seed env: its first games, one after another, frame
     for frame those of the same games played alone."""

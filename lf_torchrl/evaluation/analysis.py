@@ -256,6 +256,7 @@ class AnalyzeArgs:
     threads: int = 0  # torch threads (0: torch's default, every core); 1 beside a training
     card: str = "off"  # the channel card (evaluation/channel.py) -> channel_card.json: off, also, or only
     crossplay: str | None = None  # a folder of one setting's teams (policy files): their cross-play matrix
+    lexicon: str | None = None  # a folder of teams (policy files) of one algorithm: each COM setting's lexicon
     reward: str | None = None  # with crossplay: the setting (its teams among the folder's)
     algo: str | None = None  # with crossplay: the algorithm (its teams among the folder's)
 
@@ -282,12 +283,10 @@ def write_crossplay(folder: Path, reward: str | None, algo: str | None, games: i
     """The cross-play matrix of the teams (policy files) of one setting and algorithm under `folder`, written to
     `<folder>/crossplay_<reward>_<algo>.json`."""
     from lf_torchrl.evaluation.channel import crossplay
-    from lf_torchrl.evaluation.policies import read
 
     if reward is None or algo is None:
         raise ValueError("crossplay=<folder> needs reward=<setting> and algo=<algorithm>: one setting's teams")
-    files = [f for f in sorted(folder.rglob("*.pt")) if f.name != "checkpoint.pt"]
-    chosen = [f for f in files if (c := read(f)["config"])["reward"]["name"] == reward and c["algo"]["name"] == algo]
+    chosen = policy_files(folder).get((reward, algo), [])
     if len(chosen) < 2:
         raise FileNotFoundError(f"crossplay={folder}: {len(chosen)} policy files of {reward} x {algo}; it needs two")
     loaded = [load_trained(f, "lf-analyze") for f in chosen]
@@ -309,6 +308,49 @@ def write_crossplay(folder: Path, reward: str | None, algo: str | None, games: i
     return out
 
 
+def policy_files(folder: Path) -> dict[tuple[str, str], list[Path]]:
+    """The policy files under `folder`, by (setting, algorithm), in path order."""
+    from lf_torchrl.evaluation.policies import read
+
+    found: dict[tuple[str, str], list[Path]] = {}
+    for f in sorted(folder.rglob("*.pt")):
+        if f.name != "checkpoint.pt":
+            config = read(f)["config"]
+            found.setdefault((config["reward"]["name"], config["algo"]["name"]), []).append(f)
+    return found
+
+
+def write_lexicon(folder: Path, algo: str | None, games: int, seed: int) -> dict:
+    """Each COM setting's lexicon over the teams (policy files) of `algo` under `folder`: every team's table and
+    the seeds' agreement per command (`channel.lexicon_stability`), to `<folder>/lexicon_<algo>.json`, drawn in
+    `<folder>/fig_lexicon_<algo>.png`."""
+    from lf_torchrl.evaluation.channel import lexicon_stability, team_lexicon
+    from lf_torchrl.reporting.figures import fig_lexicon
+
+    if algo is None:
+        raise ValueError("lexicon=<folder> needs algo=<algorithm>: the teams of one algorithm")
+    files = {r: fs for (r, a), fs in policy_files(folder).items() if a == algo and r != "noncom"}
+    if not files:
+        raise FileNotFoundError(f"lexicon={folder}: no policy file of a COM setting x {algo} under it")
+    out = {"algo": algo, "games": games, "settings": {}}
+    for reward, chosen in sorted(files.items()):
+        teams = []
+        for f in chosen:
+            cfg, _, team = load_trained(f, "lf-analyze")
+            env = LeaderFollowerEnv(cfg.env, cfg.reward, 0, num_envs=games, device=cfg.device, seed=seed)
+            teams.append({"team": str(f), "seed": cfg.seed, **team_lexicon(team.policy, env, seed)})
+        out["settings"][reward] = {"teams": teams, "agreement": lexicon_stability(teams)}
+        agreed = [x for x in out["settings"][reward]["agreement"]["meaning"] if x is not None]
+        print(
+            f"[lexicon] {reward} x {algo}: {len(teams)} teams, the seeds' agreement on a command's meaning "
+            f"{np.mean(agreed) if agreed else float('nan'):.2f} (1: all the same)",
+            file=sys.stderr,
+        )
+    (folder / f"lexicon_{algo}.json").write_text(json.dumps(out, indent=2) + "\n")
+    fig_lexicon(out, folder / f"fig_lexicon_{algo}.png")
+    return out
+
+
 @user_errors("lf-analyze")
 def main(argv: list[str] | None = None) -> None:
     """`lf-analyze run=<dir or policy file> | sweep=<dir> [games=1000] [env.<key>=<value> ...]`."""
@@ -316,6 +358,9 @@ def main(argv: list[str] | None = None) -> None:
     set_threads(a.threads, "lf-analyze")
     if a.crossplay is not None:
         write_crossplay(Path(a.crossplay), a.reward, a.algo, a.games, EVAL_SEED)
+        return
+    if a.lexicon is not None:
+        write_lexicon(Path(a.lexicon), a.algo, a.games, EVAL_SEED)
         return
     if overrides:
         print(f"[lf-analyze] in another game: {' '.join(f'{k}={v}' for k, v in overrides.items())}", file=sys.stderr)

@@ -285,22 +285,60 @@ def relabelling(meaning: np.ndarray, response: np.ndarray) -> np.ndarray:
     to what the listener does on hearing it (most cosine similarity in total; scipy's assignment solver)."""
     from scipy.optimize import linear_sum_assignment
 
-    def unit(v: np.ndarray) -> np.ndarray:
-        return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-9)
-
-    rows, cols = linear_sum_assignment(-(unit(meaning) @ unit(response).T))
+    rows, cols = linear_sum_assignment(-(_unit(meaning) @ _unit(response).T))
     return cols[np.argsort(rows)]
 
 
 def team_tables(policy: TensorDictModuleBase, env: LeaderFollowerEnv, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """A team's command-meaning table (its leader's) and response table (its followers'), from its own games."""
-    td = greedy_rollout(policy, env, seed).transpose(0, 1).contiguous()
-    ep = episodes(policy, env, seed)
+    got = team_lexicon(policy, env, seed)
+    return np.array(got["meaning"]), np.array(got["response"])
+
+
+def team_lexicon(policy: TensorDictModuleBase, env: LeaderFollowerEnv, seed: int) -> dict[str, list]:
+    """A team's lexicon from one greedy episode of each of `env`'s games: for each command, how often its leader
+    sends it (`sent`, a share), where the prey is when it does (`meaning`: the mean unit vector from the followers'
+    centre to the prey, [7, 2]) and what hearing it does to the followers (`response`: their mean force under it
+    less their mean over commands, the state held, [7, 2])."""
+    rollout = greedy_rollout(policy, env, seed)
+    ep = read_episodes(rollout, env, policy.in_keys)
+    td = rollout.transpose(0, 1)
     meaning = leader_meaning(ep, td["followers", "position"].cpu().numpy(), td["prey_position"].cpu().numpy())
     response = follower_response(
         forces_under_each_command(policy, ep.states, env.observation_layout("followers")["command"])
     )
-    return meaning, response
+    sent = np.bincount(ep.sent.ravel(), minlength=N_COMMANDS) / ep.sent.size
+    return {"sent": sent.tolist(), "meaning": meaning.tolist(), "response": response.tolist()}
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-9)
+
+
+def lexicon_stability(lexicons: list[dict], used: float = 0.01) -> dict[str, list[float | None]]:
+    """How much the seeds agree on each command: the mean resultant length of their unit meaning (and response)
+    vectors over the seeds that send it in at least `used` of steps (1: every seed means the same direction by
+    it; near 0: unrelated directions; None: fewer than two seeds send it), as labelled and after relabelling every
+    seed's commands onto the first seed's meanings (the same directions under other labels count as shared)."""
+    meanings = [_unit(np.array(x["meaning"])) for x in lexicons]
+    responses = [_unit(np.array(x["response"])) for x in lexicons]
+    sent = [np.array(x["sent"]) for x in lexicons]
+
+    def resultant(vectors: list[np.ndarray], users: list[np.ndarray]) -> list[float | None]:
+        out = []
+        for c in range(N_COMMANDS):
+            picked = [v[c] for v, u in zip(vectors, users, strict=True) if u[c] >= used]
+            out.append(float(np.linalg.norm(np.mean(picked, 0))) if len(picked) > 1 else None)
+        return out
+
+    maps = [np.arange(N_COMMANDS)] + [relabelling(m, meanings[0]) for m in meanings[1:]]  # seed's c -> first's
+    aligned = [m[np.argsort(p)] for m, p in zip(meanings, maps, strict=True)]  # row c: what the seed sends as c0
+    aligned_sent = [s[np.argsort(p)] for s, p in zip(sent, maps, strict=True)]
+    return {
+        "meaning": resultant(meanings, sent),
+        "response": resultant(responses, sent),
+        "meaning_relabelled": resultant(aligned, aligned_sent),
+    }
 
 
 def crossplay(teams: list[TensorDictModuleBase], env: LeaderFollowerEnv, seed: int) -> dict[str, list[list[float]]]:

@@ -40,21 +40,33 @@ class EvaluateArgs:
     seed: int = EVAL_SEED
     video: int | None = None  # this many greedy games as a GIF
     beside_random: bool = False  # with video: random predators in the same games beside them
+    counterfactual: bool = False  # with video (COM): the same games with the command forced "free" and shuffled
     export: str | None = None  # write the run's actors to this policy file
     threads: int = 0  # torch threads (0: torch's default, every core); 1 beside a training
 
 
 def video_run(
-    run_dir: Path, games: int, seed: int = EVAL_SEED, random: bool = False, overrides: dict | None = None
+    run_dir: Path,
+    games: int,
+    seed: int = EVAL_SEED,
+    random: bool = False,
+    overrides: dict | None = None,
+    counterfactual: bool = False,
 ) -> Path:
     """`<run>/episodes.gif` (`<name>.episodes.gif` beside a policy file): `games` greedy evaluation
-    episodes of the trained team, and with `random` the same games under random predators beside them."""
+    episodes of the trained team, and with `random` the same games under random predators beside them; with
+    `counterfactual` (`counterfactual.gif`) the same games with the command forced "free" and shuffled beside
+    them (shuffled across 100 games played at once, of which the first `games` are drawn)."""
     from lf_torchrl.evaluation.video import write_gif
 
     cfg, _, trained = load_trained(run_dir, "lf-evaluate", overrides)
-    env = LeaderFollowerEnv(cfg.env, cfg.reward, 0, num_envs=games, device=cfg.device, seed=seed)
-    path = output_path(run_dir, "episodes.gif", overrides)
-    write_gif(path, trained.policy, env, seed, f"{cfg.reward.name} seed {cfg.seed}", random)
+    if counterfactual and cfg.reward.name == "noncom":
+        raise ValueError("counterfactual=true: reward=noncom sends no command to intervene on")
+    played = max(games, 100) if counterfactual else games
+    env = LeaderFollowerEnv(cfg.env, cfg.reward, 0, num_envs=played, device=cfg.device, seed=seed)
+    path = output_path(run_dir, "counterfactual.gif" if counterfactual else "episodes.gif", overrides)
+    title = f"{cfg.reward.name} seed {cfg.seed}"
+    write_gif(path, trained.policy, env, seed, title, random, counterfactual=counterfactual, games=games)
     return path
 
 
@@ -131,7 +143,7 @@ def main(argv: list[str] | None = None) -> None:
         print(f"{path}: the actors of {a.run}, {path.stat().st_size / 1e3:.0f} KB", file=sys.stderr)
         return
     if a.video is not None:
-        path = video_run(Path(a.run), a.video, a.seed, a.beside_random, overrides)
+        path = video_run(Path(a.run), a.video, a.seed, a.beside_random, overrides, a.counterfactual)
         print(f"{path}: {a.video} greedy episodes, {path.stat().st_size / 1e6:.2f} MB", file=sys.stderr)
         return
     runs = [Path(a.run)] if a.run is not None else finished_runs(Path(a.sweep), "lf-evaluate")

@@ -1,10 +1,12 @@
-"""Animated episodes of a trained run: `lf-evaluate run=<dir> video=K [beside_random=1]` -> `<dir>/episodes.gif`.
+"""Animated episodes of a trained run: `lf-evaluate run=<dir> video=K [beside_random=1] [counterfactual=1]` ->
+`<dir>/episodes.gif`.
 
 K greedy evaluation games played one after another, drawn by the env's headless renderer (leader
 purple, prey green, followers red while they see the prey and black otherwise, their view circles),
-captioned with the step, the command the leader sends in words and each predator's running capture
-count; optionally the same games under random predators beside them. Written by matplotlib's
-PillowWriter (Pillow's GIF encoder), not by hand.
+captioned with the step, the command the followers hear in words and each predator's running capture
+count; optionally the same games under random predators beside them, or (`counterfactual`) the same games
+with the followers told "free" throughout and told another game's command (shuffled), so that what the
+channel does is seen. Written by matplotlib's PillowWriter (Pillow's GIF encoder), not by hand.
 """
 
 from __future__ import annotations
@@ -67,19 +69,30 @@ def write_gif(
     random: bool = False,
     size: int = 200,
     fps: int = 10,
+    counterfactual: bool = False,
+    games: int | None = None,
 ) -> list[str]:
-    """Write the GIF of `env`'s games played in turn; returns every frame's caption (trained panel)."""
+    """Write the GIF of `env`'s first `games` games (default: all) played in turn; returns every frame's caption
+    (trained panel). `counterfactual`: beside it the same games with the command forced to "free" and shuffled
+    across `env`'s games (`lf_torchrl.evaluation.analysis.CommandIntervention`)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.animation import FuncAnimation, PillowWriter
 
-    panels = [("trained", play(trained, env, seed, size))]
+    drawn = list(range(env.batch_size[0] if games is None else games))
+    panels = [("as sent" if counterfactual else "trained", play(trained, env, seed, size, drawn))]
+    if counterfactual:
+        from lf_torchrl.evaluation.analysis import CommandIntervention
+
+        for name, mode in (("told free", "free"), ("told another game's", "shuffled")):
+            told = CommandIntervention(trained, mode, torch.Generator(device=env.device).manual_seed(seed))
+            panels.append((name, play(told, env, seed, size, drawn)))
     if random:
         with torch.random.fork_rng(devices=[]):  # the same random predators every time
             torch.manual_seed(seed)
-            panels.append(("random predators", play(RandomPolicy(env), env, seed, size)))
+            panels.append(("random predators", play(RandomPolicy(env), env, seed, size, drawn)))
     T, games = panels[0][1]["frames"].shape[:2]
     fig, axes = plt.subplots(1, len(panels), figsize=(2.6 * len(panels), 3.1), dpi=80, squeeze=False)
     images, texts = [], []

@@ -164,3 +164,42 @@ def fig_command_meaning(runs: list[Run], path: Path) -> None:
         bottom.set_aspect("equal")
         bottom.set_title("followers' mean force on hearing each command", fontsize=8)
     save_figure(plt, fig, path, 110)
+
+
+def fig_lexicon(lexicon: dict, path: Path) -> None:
+    """One row a setting, one panel a command: each team's meaning of it (solid: where the prey is, from the
+    followers' centre, when its leader sends it; length = how consistently) and its followers' response
+    (dashed: their mean force on hearing it, less their mean over commands), a colour a seed."""
+    from lf_torchrl.env.leader_follower import COMMANDS
+
+    plt = pyplot()
+    settings = sorted(lexicon["settings"].items())
+    fig, axes = plt.subplots(len(settings), len(COMMANDS), figsize=(1.9 * len(COMMANDS), 2.1 * len(settings)))
+    axes = np.asarray(axes).reshape(len(settings), -1)
+    colours = plt.get_cmap("tab10")
+    for row, (reward, data) in zip(axes, settings, strict=True):
+        agreement = data["agreement"]
+        for c, ax in enumerate(row):
+            for k, team in enumerate(data["teams"]):
+                if team["sent"][c] < 0.01:
+                    continue
+                m, r = np.array(team["meaning"][c]), np.array(team["response"][c])
+                scale = max(np.linalg.norm(np.array(t["response"]), axis=-1).max() for t in data["teams"]) or 1.0
+                ax.plot([0, m[0]], [0, m[1]], color=colours(k % 10), lw=1.2)
+                ax.plot([0, r[0] / scale], [0, r[1] / scale], color=colours(k % 10), lw=0.8, ls="--")
+            ax.set_xlim(-1.05, 1.05)
+            ax.set_ylim(-1.05, 1.05)
+            ax.set_aspect("equal")
+            ax.set_xticks([])
+            ax.set_yticks([])
+            ax.axhline(0, color="grey", lw=0.3)
+            ax.axvline(0, color="grey", lw=0.3)
+            used = sum(t["sent"][c] >= 0.01 for t in data["teams"])
+            agreed = agreement["meaning"][c]
+            said = "-" if agreed is None else f"{agreed:.2f}"
+            ax.set_title(f'{reward} "{COMMANDS[c]}"\n{used} seeds send it; agree {said}', fontsize=6.5)
+    fig.suptitle(
+        f"{lexicon['algo']}: what each command means (solid) and what hearing it does (dashed), a colour a seed",
+        fontsize=8,
+    )
+    save_figure(plt, fig, path, dpi=110)
