@@ -160,6 +160,20 @@ def test_the_cards_of_a_folder_are_summed_up_per_setting(tmp_path) -> None:
         (tmp_path / f"s{seed}" / "policy.channel_card.json").write_text(json.dumps(card))
     text = cards_md(tmp_path)
     assert "| case2 | mappo | 3 | 0.400 [" in text and "; 2/3 above null" in text and "| 0.100 [" in text
+    from lf_torchrl.reporting.cards import channel_section
+
+    crossplay = {"self_play_mean": 50.0, "cross_play_mean": 30.0, "relabelled_cross_play_mean": 31.5}
+    (tmp_path / "crossplay_case2_mappo.json").write_text(json.dumps(crossplay))
+    agreement = {
+        "meaning": [None, 0.5, 0.7, None, None, None, None],
+        "meaning_relabelled": [None, 0.9, 0.9] + [None] * 4,
+    }
+    agreement["null"] = {k: {"mean": 0.3, "p95": 0.4} for k in ("meaning", "meaning_relabelled")}
+    lexicon = {"algo": "mappo", "settings": {"case2": {"agreement": agreement}}}
+    (tmp_path / "lexicon_mappo.json").write_text(json.dumps(lexicon))
+    (row,) = [line for line in channel_section(tmp_path) if line.startswith("| mappo")]
+    assert row.startswith("| mappo | case2 | 3 | 0.400 [") and "| 50.0 / 30.0 / 31.5 |" in row
+    assert "| 0.60 (null 0.30, 95% 0.40) / 0.90 (null 0.30, 95% 0.40) |" in row
     (tmp_path / "bad.channel_card.json").write_text("{}")
     with pytest.raises(ValueError, match=r"bad\.channel_card\.json: not a channel card"):
         cards_md(tmp_path)
@@ -276,6 +290,11 @@ def test_a_lexicon_agrees_across_teams_of_one_language_and_again_after_relabelli
     mixed = channel.lexicon_stability([plain, private])
     assert max(mixed["meaning"][1:5]) < 0.5  # as labelled, "left" means left to one team and right to the other
     assert mixed["meaning_relabelled"][1:5] == pytest.approx([1.0] * 4)  # the same four meanings under other names
+    # the null: two seeds' random directions agree by |cos(angle / 2)|, 2 / pi on average; relabelling finds more
+    everything = {"sent": [1 / 7] * 7, "meaning": plain["meaning"], "response": plain["response"]}
+    null = channel.lexicon_stability([everything, everything], null=2000)["null"]
+    assert null["meaning"]["mean"] == pytest.approx(2 / np.pi, abs=0.01)
+    assert null["meaning_relabelled"]["mean"] > null["meaning"]["mean"] + 0.1
 
 
 def test_lf_analyze_writes_the_lexicon_of_a_folder_of_teams(trained_run, tmp_path) -> None:

@@ -315,14 +315,47 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-9)
 
 
-def lexicon_stability(lexicons: list[dict], used: float = 0.01) -> dict[str, list[float | None]]:
+def lexicon_stability(lexicons: list[dict], used: float = 0.01, null: int = 200, seed: int = 0) -> dict:
     """How much the seeds agree on each command: the mean resultant length of their unit meaning (and response)
     vectors over the seeds that send it in at least `used` of steps (1: every seed means the same direction by
-    it; near 0: unrelated directions; None: fewer than two seeds send it), as labelled and after relabelling every
-    seed's commands onto the first seed's meanings (the same directions under other labels count as shared)."""
+    it; None: fewer than two seeds send it), as labelled and after relabelling every seed's commands onto the
+    first seed's meanings (the same directions under other labels count as shared). Unrelated directions agree
+    too (two random ones 2/pi on average), and relabelling picks the best match, so `null` holds both means over
+    commands for meanings drawn at random (uniform directions, the same commands sent), `null` draws: their mean
+    and 95th percentile."""
     meanings = [_unit(np.array(x["meaning"])) for x in lexicons]
     responses = [_unit(np.array(x["response"])) for x in lexicons]
     sent = [np.array(x["sent"]) for x in lexicons]
+    got = _agreement(meanings, sent, used)
+    rng = np.random.default_rng(seed)
+    draws = []
+    for _ in range(null):
+        angles = rng.uniform(0, 2 * np.pi, (len(meanings), N_COMMANDS))
+        drawn = [np.stack([np.cos(a), np.sin(a)], -1) for a in angles]
+        draws.append([_mean(v) for v in _agreement(drawn, sent, used).values()])
+    draws = np.array(draws)  # [null, 2]: labelled, relabelled
+    return {
+        **got,
+        "response": _agreement(responses, sent, used, relabel=False)["meaning"],
+        "null": {
+            key: {"mean": float(draws[:, k].mean()), "p95": float(np.quantile(draws[:, k], 0.95))}
+            for k, key in enumerate(("meaning", "meaning_relabelled"))
+        }
+        if null
+        else None,
+    }
+
+
+def _mean(values: list[float | None]) -> float:
+    kept = [v for v in values if v is not None]
+    return float(np.mean(kept)) if kept else float("nan")
+
+
+def _agreement(
+    meanings: list[np.ndarray], sent: list[np.ndarray], used: float, relabel: bool = True
+) -> dict[str, list[float | None]]:
+    """Per command, the resultant length of the seeds' unit vectors [7, 2] among the seeds that send it, as labelled
+    ("meaning") and relabelled onto the first seed's ("meaning_relabelled")."""
 
     def resultant(vectors: list[np.ndarray], users: list[np.ndarray]) -> list[float | None]:
         out = []
@@ -331,14 +364,12 @@ def lexicon_stability(lexicons: list[dict], used: float = 0.01) -> dict[str, lis
             out.append(float(np.linalg.norm(np.mean(picked, 0))) if len(picked) > 1 else None)
         return out
 
+    if not relabel:
+        return {"meaning": resultant(meanings, sent)}
     maps = [np.arange(N_COMMANDS)] + [relabelling(m, meanings[0]) for m in meanings[1:]]  # seed's c -> first's
     aligned = [m[np.argsort(p)] for m, p in zip(meanings, maps, strict=True)]  # row c: what the seed sends as c0
     aligned_sent = [s[np.argsort(p)] for s, p in zip(sent, maps, strict=True)]
-    return {
-        "meaning": resultant(meanings, sent),
-        "response": resultant(responses, sent),
-        "meaning_relabelled": resultant(aligned, aligned_sent),
-    }
+    return {"meaning": resultant(meanings, sent), "meaning_relabelled": resultant(aligned, aligned_sent)}
 
 
 def crossplay(teams: list[TensorDictModuleBase], env: LeaderFollowerEnv, seed: int) -> dict[str, list[list[float]]]:

@@ -8,6 +8,8 @@ import json
 from collections import defaultdict
 from pathlib import Path
 
+import numpy as np
+
 from lf_torchrl.reporting.inference import stratified_bootstrap
 
 INFORMATION = ("speaker_consistency", "signalling_bearing", "signalling_sight", "coordination")
@@ -55,3 +57,69 @@ def write_cards(folder: Path) -> Path:
     path = folder / "channel_cards.md"
     path.write_text(cards_md(folder))
     return path
+
+
+def channel_section(folder: Path) -> list[str]:
+    """The channel per column (algorithm) and setting, from the cards, cross-play matrices and lexicons under
+    `folder` (`lf-analyze card=`, `crossplay=`, `lexicon=`): the study report's section; empty without cards."""
+    cards = load_cards(folder)
+    if not cards:
+        return []
+    crossplay = {}
+    for path in sorted(folder.rglob("crossplay_*.json")):
+        got = json.loads(path.read_text())
+        reward, algo = path.stem.removeprefix("crossplay_").split("_", 1)
+        crossplay[(reward, algo)] = got
+    agreement = {}
+    for path in sorted(folder.rglob("lexicon_*.json")):
+        got = json.loads(path.read_text())
+        for reward, setting in got["settings"].items():
+            agreement[(reward, got["algo"])] = setting["agreement"]
+    lines = [
+        "## The channel, per column",
+        "",
+        "Each seed's channel card (`lf-analyze card=`; mean over seeds [95% bootstrap interval], and the seeds "
+        "above the permutation null for information), the cross-play of a column's teams (greedy captures per "
+        "episode: self-play, leader and followers of different seeds, and the same relabelled), and how far the "
+        "seeds agree on what each command means (the mean over commands sent by two seeds or more of the resultant "
+        "length of their meanings: 1 when all mean the same direction), as labelled and relabelled onto one seed's, "
+        "each beside the same for directions drawn at random (its mean and 95th percentile).",
+        "",
+        "| column | setting | seeds | signalling (bits) | coordination (bits) | listening | influence | "
+        "influence (bits) | cross-play: self / cross / relabelled | agreement: labelled / relabelled |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+
+    def cell(values: list[float], above: int | None = None) -> str:
+        mean, low, high = stratified_bootstrap([values], lambda s: float(s[0].mean()))
+        return f"{mean:.3f} [{low:.3f}, {high:.3f}]" + ("" if above is None else f"; {above}/{len(values)}")
+
+    for (reward, algo), group in sorted(cards.items(), key=lambda kv: (kv[0][1], kv[0][0])):
+        row = [algo, reward, str(len(group))]
+        for key in ("signalling_bearing", "coordination"):
+            row.append(cell([c[key]["bits"] for c in group], sum(c[key]["p"] < 0.05 for c in group)))
+        row += [cell([c["listening"] for c in group]), cell([c["influence"] for c in group])]
+        kl = [c["influence_kl"] for c in group if "influence_kl" in c]
+        row.append(cell(kl) if len(kl) == len(group) else "-")
+        x = crossplay.get((reward, algo))
+        row.append(
+            "-"
+            if x is None
+            else f"{x['self_play_mean']:.1f} / {x['cross_play_mean']:.1f} / {x['relabelled_cross_play_mean']:.1f}"
+        )
+        a = agreement.get((reward, algo))
+        if a is None:
+            row.append("-")
+        else:
+            means = [
+                float(np.mean([v for v in a[k] if v is not None] or [np.nan]))
+                for k in ("meaning", "meaning_relabelled")
+            ]
+            null = a.get("null") or {}
+            said = [
+                f"{m:.2f}" + (f" (null {null[k]['mean']:.2f}, 95% {null[k]['p95']:.2f})" if k in null else "")
+                for m, k in zip(means, ("meaning", "meaning_relabelled"), strict=True)
+            ]
+            row.append(" / ".join(said))
+        lines.append("| " + " | ".join(row) + " |")
+    return [*lines, ""]

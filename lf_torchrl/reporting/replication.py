@@ -20,6 +20,7 @@ from pathlib import Path
 import yaml
 
 from lf_torchrl.reporting import inference as inf
+from lf_torchrl.reporting.cards import channel_section
 from lf_torchrl.reporting.readings import welch_rows
 from lf_torchrl.reporting.results import (
     ALPHA,
@@ -341,5 +342,6 @@ def replication_report(study: Path, root: Path | None = None) -> dict:
                 f"{r['off_at_on_frames']:.1f} | {r['on_final']:.1f} | {frac} | {r['never']} of {r['seeds'][1]} |"
             )
         lines.append("")
+    lines += channel_section(study)
     (study / "results.md").write_text("\n".join(lines))
     return out
