@@ -150,17 +150,40 @@ class TwinCritics(nn.Module):
     ) -> torch.Tensor:
         """min(Q_1, Q_2) of each agent under each of the 7 commands [M * A, 7, B, 1]: `actions` with zeros in the
         command's `columns`, each agent's first-layer pre-activation plus command c's weight row where `sees`
-        [M * A] is set (an agent whose critic does not see the command gets the same value seven times)."""
+        [M * A] is set. An agent whose critic does not see the command (a follower in the actor loss, where it
+        reads the buffer's command; every follower of ISAC) is run once and its value repeated seven times."""
         out = []
+        every = bool(sees.all())
         for (k, q), o in zip((("q1", self.q1), ("q2", self.q2)), observed, strict=True):
             net = _part(_part(params, k), "net")
             w, _ = q.net.layer(0, net)
             w_act = w[:, self.obs_dim :]  # [M * A, act_dim, H]
             pre = torch.baddbmm(o, actions, w_act)  # [M * A, B, H]
-            rows = w_act[:, columns] * sees.view(-1, 1, 1).to(w_act.dtype)  # [M * A, 7, H]
-            pre = (pre.unsqueeze(1) + rows.unsqueeze(2)).flatten(1, 2)  # [M * A, 7 * B, H]
-            out.append(q.net(pre, start=1, params=net).unflatten(1, (N_COMMANDS, -1)))
+            if every:
+                pre = (pre.unsqueeze(1) + w_act[:, columns].unsqueeze(2)).flatten(1, 2)  # [M * A, 7 * B, H]
+                out.append(q.net(pre, start=1, params=net).unflatten(1, (N_COMMANDS, -1)))
+                continue
+            seen = (pre[sees].unsqueeze(1) + w_act[sees][:, columns].unsqueeze(2)).flatten(1, 2)  # [R, 7 * B, H]
+            seen = self._later(q, seen, net, sees).unflatten(1, (N_COMMANDS, -1))  # [R, 7, B, 1]
+            once = self._later(q, pre[~sees], net, ~sees).unsqueeze(1).expand(-1, N_COMMANDS, -1, -1)
+            value = seen.new_empty(pre.shape[0], N_COMMANDS, pre.shape[1], 1)
+            value = value.index_put((sees.nonzero().squeeze(1),), seen).index_put(((~sees).nonzero().squeeze(1),), once)
+            out.append(value)
         return torch.minimum(*out)
+
+    @staticmethod
+    def _later(q: Critics, x: torch.Tensor, net: TensorDictBase | None, rows: torch.Tensor) -> torch.Tensor:
+        """The layers after the first of critic `q` for the agent rows `rows` [M * A] alone (x: their
+        pre-activations [R, ., H]), with each row's own weights."""
+        n = len(q.net.weights)
+        per_row = [q.net.layer(i, net) for i in range(1, n)]
+        sub = TensorDict(
+            {
+                "weights": {str(i): w[rows] for i, (w, _) in enumerate(per_row, 1)},
+                "biases": {str(i): b[rows] for i, (_, b) in enumerate(per_row, 1)},
+            }
+        )
+        return q.net(x, start=1, per_slot=True, params=sub)
 
 
 def _part(params: TensorDictBase | None, key: str) -> TensorDictBase | None:
@@ -432,9 +455,12 @@ class MASAC(OffPolicy):
     @classmethod
     def update_cost(cls, cfg: DictConfig, env: LeaderFollowerEnv, rows: int) -> dict:
         """One update's matmuls on `rows` transitions a seed: the actor on o' and o, the twin critics' first layer
-        on (o', a'), (o, a) and (o, a~), the layers after it on the target's and the actor pass's 7 commands."""
+        on (o', a'), (o, a) and (o, a~), the layers after it on the target's 7 commands (a blind critic's once) and
+        the actor pass's (the leader's 7, a follower's once)."""
         layout, hidden = JointLayout.of(env), tuple(cfg.hidden)
         A, C = layout.n_agents, N_COMMANDS if env.commands else 1
+        once = (C + A - 1) / A  # later-layer passes an agent, on average, where only the leader's runs C times
+        target = C if cls.centralised else once
         width = layout.joint_obs + layout.joint_act if cls.centralised else layout.max_obs + layout.max_act
         actor = [layout.max_obs, *hidden, 2 * FORCE + (N_COMMANDS if env.commands else 0)]
         rest = [*hidden, 1]
@@ -443,15 +469,15 @@ class MASAC(OffPolicy):
             return sum(2 * n * i * o * A for i, o in itertools.pairwise(dims))
 
         first = 2 * rows * width * hidden[0] * A
-        forward = 2 * fwd(actor, rows) + 2 * (3 * first + fwd(rest, rows) * (2 * C + 1))
-        backward = 2 * fwd(actor, rows) + 2 * (2 * first + 2 * fwd(rest, rows) * (C + 1))  # dW and dX, roughly
+        forward = 2 * fwd(actor, rows) + 2 * (3 * first + fwd(rest, rows) * (target + 1 + once))
+        backward = 2 * fwd(actor, rows) + 2 * (2 * first + 2 * fwd(rest, rows) * (once + 1))  # dW and dX, roughly
 
         def shapes(seeds: int) -> list[tuple[int, ...]]:
             n = A * seeds
             nets = ((actor, rows), ([width, *hidden, 1], rows), ([*hidden, 1], C * rows))
             return [(n, b, i, o) for dims, b in nets for i, o in itertools.pairwise(dims)]
 
-        return {"flops": forward + backward, "shapes": shapes}
+        return {"flops": int(forward + backward), "shapes": shapes}
 
 
 @register
