@@ -16,11 +16,12 @@ import torch
 sys.path.insert(0, str(Path(__file__).parents[1] / "tests"))
 torch.set_num_threads(1)
 
+from test_contract import _one_batch
+
 import lf_torchrl.algorithms.base as base
 import lf_torchrl.algorithms.masac as new
 from lf_torchrl.training.build import build
 from runs import tiny_cfg
-from test_contract import _one_batch
 
 spec = importlib.util.spec_from_file_location("masac_old", sys.argv[1])
 registering, base.register = base.register, lambda cls: cls  # the old module's classes stay out of the registry
