@@ -62,14 +62,16 @@ class MASACConfig(OffPolicyConfig):
     """docs/spec.md#max-entropy-off-policy: MASAC; `algo=isac` gives each critic only its own view."""
 
     name: str = "masac"
-    lr_actor: float = 1e-3
-    lr_critic: float = 1e-3
+    lr_actor: float = (
+        1e-2  # MADDPG's optimiser (lr and grad_clip): studies/masac_pilot chose it (case 1 learns with it)
+    )
+    lr_critic: float = 1e-2
     lr_alpha: float = 1e-3  # the temperatures' Adam
     tau: float = 0.01  # soft update of the target critics
     alpha_init: float = 0.1  # every temperature's start
     force_target_entropy: float = -2.0  # H_f: minus the force's dimensions
     command_target_entropy: float = 0.5  # H_c as a fraction of log 7 (the uniform command's entropy)
-    grad_clip: float = 10.0  # one norm per agent, actors and critics
+    grad_clip: float = 0.5  # one norm per agent, actors and critics
 
 
 class SoftActors(nn.Module):
@@ -386,8 +388,8 @@ class MASAC(OffPolicy):
     centralised: ClassVar[bool] = True
     actor_state: ClassVar[str] = "loss"
     actor_prefix: ClassVar[str] = "actor."
-    # Case 1 is slow for it at these settings: 1.7x random's greedy captures after 5,000 episodes (MADDPG 9x), where its
-    # case-2 pilot is ~12x. The margin is the measured one's floor until the pilot sets the protocol.
+    # Measured under the first settings (lr 1e-3, grad_clip 10), where case 1 was slow for it: 1.7x random's greedy
+    # captures after 5,000 episodes (MADDPG 9x). The margin is that floor until the test runs at the pilot's settings.
     learns: ClassVar[LearningCheck] = LearningCheck(("experiment.episodes=5000", "experiment.num_envs=50"), 1.5)
 
     @classmethod

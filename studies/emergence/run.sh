@@ -16,7 +16,7 @@ seeds=10
 case $algo in
   maddpg) protocol=(experiment=paper algo.precision=fp32) ;;   # fp32: bf16 is emulated on an AVX2 CPU
   mappo|ippo) protocol=(experiment=ppo) ;;
-  masac|isac) protocol=(experiment=paper experiment.episodes=10000 experiment.eval_every_episodes=1000) ;;
+  masac|isac) protocol=(experiment=paper) ;;
   *) echo "run.sh: algo must be maddpg, mappo, ippo, masac or isac, not '$algo'" >&2; exit 2 ;;
 esac
 repo=$(git rev-parse --show-toplevel)
