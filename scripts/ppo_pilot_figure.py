@@ -60,7 +60,8 @@ def curve(run_dir: Path) -> dict | None:
 def main(pilot: Path, grid: Path) -> None:
     data = {}
     for run_dir in sorted(p for p in pilot.iterdir() if p.is_dir()):
-        reward, algo, _ = run_dir.name.split("_", 2)
+        reward, rest = run_dir.name.split("_", 1)
+        algo = rest.rsplit("_seed", 1)[0]  # the algorithm, and a variant's suffix if it has one (masac_mlr)
         c = curve(run_dir)
         if c is not None:
             data.setdefault(reward, {}).setdefault(algo, []).append(c)

@@ -23,7 +23,10 @@ def cells(study: Path) -> list[dict]:
         cfg = yaml.safe_load(cfg_path.read_text())
         summary = json.loads((cfg_path.parent / "summary.json").read_text())
         prov = summary.get("provenance") or {}
-        key = ((cfg.get("reading") or {}).get("name", "paper"), cfg["reward"]["name"], cfg["algo"]["name"])
+        reward, algo = cfg["reward"]["name"], cfg["algo"]["name"]
+        # a variant of a cell (its run dirs named <reward>_<algo>_<variant>_seed<n>, e.g. other settings of a pilot)
+        variant = cfg_path.parent.name.rsplit("_seed", 1)[0].removeprefix(f"{reward}_{algo}").removeprefix("_")
+        key = ((cfg.get("reading") or {}).get("name", "paper"), reward, algo, variant)
         cell = found[key]
         cell["seeds"].append(int(cfg["seed"]))
         cell["commits"].add((prov.get("commit") or "unrecorded")[:7])
@@ -34,12 +37,13 @@ def cells(study: Path) -> list[dict]:
             "reading": r,
             "reward": w,
             "algo": a,
+            **({"variant": v} if v else {}),
             "seeds": sorted(c["seeds"]),
             "commits": sorted(c["commits"]),
             "footings": sorted(c["footings"]),
             "processes": [list(p) for p in sorted(c["processes"])],
         }
-        for (r, w, a), c in sorted(found.items())
+        for (r, w, a, v), c in sorted(found.items())
     ]
 
 
