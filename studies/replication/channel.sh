@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# The replication study's channel: every COM team's channel card, each COM cell's cross-play and each column's
+# lexicon, all on 200 games, from the policy files in runs/; then the cards' summary and the study report.
+# Skips what is there already (delete a file to redo it).   studies/replication/channel.sh [threads]
+set -euo pipefail
+threads=${1:-1}
+runs=studies/replication/runs
+for algo in maddpg mappo; do
+  for reward in case1 case2 case3; do
+    for team in "$runs"/${reward}_${algo}_seed*/policy.pt; do
+      [ -f "${team%.pt}.channel_card.json" ] || lf-analyze run="$team" card=only games=200 threads="$threads"
+    done
+    [ -f "$runs/crossplay_${reward}_${algo}.json" ] ||
+      lf-analyze crossplay="$runs" reward=$reward algo=$algo games=200 threads="$threads"
+  done
+  [ -f "$runs/lexicon_${algo}.json" ] || lf-analyze lexicon="$runs" algo=$algo games=200 threads="$threads"
+done
+lf-report cards="$runs"
+lf-report replication=studies/replication
