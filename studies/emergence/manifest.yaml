@@ -10,7 +10,16 @@ seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]  # fixed in advance: the paper reading's s
 plan: [case2 mappo, case1 mappo, case3 mappo]  # one 10-seed population a cell, one process, threads=1
 interim_looks:  # every report before all the plan's cells were in
   - {date: 2026-12-22, cells_in: [case2/mappo]}
+  - {date: 2026-12-22, cells_in: [case2/mappo, case1/mappo]}
 cells:
+- reading: paper
+  reward: case1
+  algo: mappo
+  seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
+  commits: [ea1ad79]
+  footings: [n3 fp32 AVX2 (bf16 emulated) MKL path 5]
+  processes:
+  - [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
 - reading: paper
   reward: case2
   algo: mappo
