@@ -28,4 +28,12 @@ cells:
   footings: [n3 fp32 AVX2 (bf16 emulated) MKL path 5]
   processes:
   - [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
+- reading: paper
+  reward: case3
+  algo: mappo
+  seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
+  commits: [ea1ad79]
+  footings: [n3 fp32 AVX2 (bf16 emulated) MKL path 5]
+  processes:
+  - [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
 

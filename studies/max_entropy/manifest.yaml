@@ -1,0 +1,12 @@
+# The max-entropy columns: MASAC and ISAC as columns of the claims matrix, beside the paper's (MADDPG) and MAPPO's.
+name: max_entropy
+question: 'Which of the paper''s claims, and of the channel''s findings, hold for a third family (soft actor-critic)?'
+script: studies/max_entropy/run.sh
+commands: [studies/max_entropy/run.sh a25393e <out dir> masac 1 "case2 case1 case3 noncom", studies/max_entropy/run.sh a25393e <out dir> isac 1 "case2 case1 case3 noncom"]
+commit: a25393e  # every cell trained by this commit, from a git worktree of it
+reading: paper
+seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]  # fixed in advance
+protocol: [experiment=paper, experiment.channel_curves=true]  # MADDPG's budget; the algo's defaults are the pilot's settings
+plan: [case2 masac, case1 masac, case3 masac, noncom masac, case2 isac, case1 isac, case3 isac, noncom isac]
+interim_looks: []  # none: no cell is in
+cells: []  # filled from the runs (python scripts/study_manifest.py studies/max_entropy/runs) as cells finish
