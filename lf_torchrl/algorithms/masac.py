@@ -388,9 +388,9 @@ class MASAC(OffPolicy):
     centralised: ClassVar[bool] = True
     actor_state: ClassVar[str] = "loss"
     actor_prefix: ClassVar[str] = "actor."
-    # Measured under the first settings (lr 1e-3, grad_clip 10), where case 1 was slow for it: 1.7x random's greedy
-    # captures after 5,000 episodes (MADDPG 9x). The margin is that floor until the test runs at the pilot's settings.
-    learns: ClassVar[LearningCheck] = LearningCheck(("experiment.episodes=5000", "experiment.num_envs=50"), 1.5)
+    # The others' margin: at the pilot's settings the slow test measured 12.8x random's greedy captures after 5,000
+    # episodes of case 1 (MADDPG 9x); at the first settings (lr 1e-3, grad_clip 10) it had measured 1.7x.
+    learns: ClassVar[LearningCheck] = LearningCheck(("experiment.episodes=5000", "experiment.num_envs=50"), 4.0)
 
     @classmethod
     def check(cls, cfg: DictConfig, commands: bool) -> None:
