@@ -14,6 +14,7 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from lf_torchrl.algorithms import OffPolicy
 from lf_torchrl.config import make_env
 from lf_torchrl.runtime.allocator import keep_freed_memory
+from lf_torchrl.training import replay
 from lf_torchrl.training.build import transitions
 from lf_torchrl.training.replay import DrawBlock, Transitions, extend, make_buffers, packed_state, sample_updates
 from runs import tiny_cfg
@@ -82,7 +83,7 @@ def _vm_flags(t: torch.Tensor) -> set[str]:
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="/proc/self/smaps and madvise are Linux's")
-def test_the_rows_are_advised_onto_huge_pages_also_after_a_checkpoint() -> None:
+def test_the_rows_are_advised_onto_huge_pages_also_after_a_checkpoint(monkeypatch: pytest.MonkeyPatch) -> None:
     env, batch = _transitions()
     layout = transitions(env)
     thp = Path("/sys/kernel/mm/transparent_hugepage/enabled").exists()  # the kernel has huge pages to lend
@@ -91,9 +92,14 @@ def test_the_rows_are_advised_onto_huge_pages_also_after_a_checkpoint() -> None:
     extend([buffer], layout, batch)
     rows = buffer.storage._storage
     assert ("hg" in _vm_flags(rows)) == thp  # hg: MADV_HUGEPAGE on this mapping
-    (plain,) = make_buffers(20_000, torch.device("cpu"), [torch.Generator().manual_seed(3)])  # a library's default
+    # a library's default advises nothing (its flags are not checked: in a process that has trained, the heap may
+    # hand it memory an earlier buffer had advised and freed)
+    advised = []
+    monkeypatch.setattr(replay, "advise_huge_pages", lambda t: advised.append(t) or True)
+    (plain,) = make_buffers(20_000, torch.device("cpu"), [torch.Generator().manual_seed(3)])
     extend([plain], layout, batch)
-    assert "hg" not in _vm_flags(plain.storage._storage)
+    assert type(plain.storage) is LazyTensorStorage and advised == []
+    monkeypatch.undo()
     (loaded,) = make_buffers(20_000, torch.device("cpu"), [torch.Generator().manual_seed(3)], huge_pages=True)
     loaded.load_state_dict(buffer.state_dict())
     n = len(buffer)  # the rows past it were never written (torch.empty): any bits, NaN among them
