@@ -125,6 +125,44 @@ def test_mappo_and_ippo_are_columns_of_their_own_against_the_paper_column(tmp_pa
     assert "topped up whatever the p: iddpg x case1." in text and "(1 + 1 cells had a look between parts)" in text
 
 
+def test_another_studys_runs_join_as_columns_and_each_family_is_read_against_the_others(tmp_path: Path) -> None:
+    """A study of its own (`also`: its runs and its interim looks) brings MASAC and ISAC columns, whose family wins
+    the three case-3 claims every other family's columns lose; the others agree on the four claims left."""
+    sweep, paper = _sweeps(tmp_path)
+    other = tmp_path / "max_entropy"
+    for seed, n in enumerate((0, 40, -30, 10)):
+        for setting in ("case1", "case2", "case3", "noncom"):
+            synthetic_run(sweep, setting, seed, 2000 + n, 0.2, algo="mappo")
+            synthetic_run(sweep, setting, seed, 1500 + n, 0.2, algo="ippo")
+            for algo in ("masac", "isac"):
+                synthetic_run(other / "runs", setting, seed, (3000 if setting == "case3" else 1000) + n, 0.2, algo=algo)
+    look = {"cells": ["masac x case2"], "what": "read at 2 seeds, then 2 more", "by_p": False}
+    (other / "manifest.yaml").write_text(yaml.safe_dump({"name": "max_entropy", "interim_looks": [look]}))
+    (sweep / "manifest.yaml").write_text(yaml.safe_dump({**MANIFEST, "also": ["max_entropy"]}))
+    out = sensitivity_report(sweep, paper, root=tmp_path)  # `also` is relative to the root
+    m = out["matrix"]
+    assert list(m)[-5:] == ["iddpg", "mappo", "ippo", "isac", "masac"]
+    assert m["masac"]["table"]["case3"]["seeds"] == [0, 1, 2, 3]
+    assert m["masac"]["claims"][2]["holds_matrix"] and m["isac"]["claims"][2]["effect"] == 2000
+    text = (sweep / "results.md").read_text()
+    assert "| claim | maddpg/iddpg | mappo/ippo | masac/isac |" in text
+    assert (
+        "| case3 captures more than case1 | paper: no, iddpg: n/a | mappo: no, ippo: no | isac: yes, masac: yes |"
+        in text
+    )
+    case3 = "case3 captures more than non-COM; case3 captures more than case1; case3 captures more than case2"
+    assert (
+        "- masac/isac: of the 7 claims its columns test on which every other family's columns agree, its columns "
+        f"side with them on 4, are split on 0 and go against them on 3 ({case3})." in text
+    )
+    assert "- maddpg/iddpg: of the 4 claims its columns test on which every other family's columns agree, its " \
+        "columns side with them on 4, are split on 0 and go against them on 0." in text  # fmt: skip
+    assert "topped up whatever the p: iddpg x case1, masac x case2." in text  # the other study's look with its cells
+    (sweep / "manifest.yaml").write_text(yaml.safe_dump({**MANIFEST, "also": ["nowhere"]}))
+    with pytest.raises(FileNotFoundError, match=r"manifest\.yaml: also: no study dir .*nowhere"):
+        sensitivity_report(sweep, paper, root=tmp_path)
+
+
 def test_without_a_manifest_the_report_is_plain_and_a_bad_manifest_is_named(tmp_path: Path) -> None:
     sweep, paper = _sweeps(tmp_path)
     (sweep / "manifest.yaml").unlink()

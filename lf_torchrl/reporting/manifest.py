@@ -15,7 +15,15 @@ import yaml
 
 from lf_torchrl.env.config import CONF_DIR
 
-KEYS = ("name", "question", "columns", "describe", "intro", "interim_looks")  # what a report reads of a manifest
+KEYS = (
+    "name",
+    "question",
+    "columns",
+    "describe",
+    "intro",
+    "interim_looks",
+    "also",
+)  # what a report reads of a manifest
 
 
 @dataclass
@@ -35,6 +43,7 @@ class Manifest:
     describe: dict[str, str] = field(default_factory=dict)  # column -> what it is, for the report's intro
     intro: str = ""  # the study's own words at the head of its report
     interim_looks: list[Look] = field(default_factory=list)
+    also: list[str] = field(default_factory=list)  # other studies whose runs join these columns, their looks too
 
     def topped_up(self, by_p: bool) -> list[str]:
         """The cells trained in two parts with a look between, whose top-up was (`by_p`) or was not decided by p."""

@@ -76,10 +76,17 @@ def capture_bound(a: list[float], b: list[float]) -> tuple[float, float]:
     return one_sided_bound(a, b)
 
 
-def load_columns(sweep: Path, paper: Path | None = None, order: list[str] | None = None) -> dict[str, list[Run]]:
+def load_columns(
+    sweep: Path, paper: Path | None = None, order: list[str] | None = None, also: list[Path] | None = None
+) -> dict[str, list[Run]]:
     """Runs per column, in `order` (a manifest's; then the paper column, the other readings and the other
-    algorithms, each by name); the paper column from `paper` if the sweep has none."""
+    algorithms, each by name); the paper column from `paper` if the sweep has none; the runs of the folders in
+    `also` (another study's) join the columns they belong to."""
     runs = load_runs(sweep, algo=None, nested=True)
+    for folder in also or []:
+        if not folder.is_dir():
+            raise FileNotFoundError(f"{sweep / 'manifest.yaml'}: also: no study dir {folder}")
+        runs += load_runs(folder, algo=None, nested=True)
     if paper is not None and not any(column_of(r) == "paper" for r in runs):
         runs += [r for r in load_runs(paper, "maddpg") if r.reading == "paper"]
     found: dict[str, list[Run]] = {}

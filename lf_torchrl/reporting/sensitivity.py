@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from lf_torchrl.algorithms import ALGORITHMS
 from lf_torchrl.reporting.inference import iqm, probability_of_improvement, stratified_bootstrap
 from lf_torchrl.reporting.manifest import Manifest, counts_events, load
 from lf_torchrl.reporting.readings import (
@@ -61,7 +62,8 @@ def results_md(
 ) -> str:
     """results.md but its last section (`grid_md`): one section a function, in the order they appear."""
     cols = list(tested)
-    lines = _intro(sweep, cols, m) + _claims_matrix(tested, cols, m) + _by_rank(tested, cols)
+    lines = _intro(sweep, cols, m) + _claims_matrix(tested, cols, m) + _families(tested, cols)
+    lines += _by_rank(tested, cols)
     lines += _aggregates(tested, cols) + _footing(tested, cols)
     lines += _captures(tested, cols) + _against_base(vs_base) + _channel(columns, cols)
     lines += _missing(columns, tested, cols)
@@ -146,6 +148,72 @@ def _claims_matrix(tested: dict[str, dict], cols: list[str], m: Manifest) -> lis
         lines.append(f"- {c}: {seeds}{note}")
     lines += ["", *_history(m)]
     return lines
+
+
+def _families(tested: dict[str, dict], cols: list[str]) -> list[str]:
+    """The paper reading's columns by family, and per family what its columns change in the verdicts."""
+    fams: dict[str, list[str]] = {}
+    for c in cols:
+        if (f := family_of(c)) is not None:
+            fams.setdefault(f, []).append(c)
+    if len(fams) < 2:
+        return []
+    claims = [c["claim"] for c in tested[cols[0]]["claims"]]
+
+    def verdict(col: str, i: int) -> bool | None:  # None: not tested in this column (no runs, or a repeat)
+        c = tested[col]["claims"][i]
+        return None if math.isnan(c["p"]) or c["repeat"] else bool(c["holds_matrix"])
+
+    def cell(members: list[str], i: int) -> str:
+        said = [(m, verdict(m, i)) for m in members]
+        return ", ".join(f"{m}: {'n/a' if v is None else 'yes' if v else 'no'}" for m, v in said)
+
+    lines = [
+        "",
+        "## By family (the paper reading)",
+        "",
+        "The paper reading's columns grouped by family (an algorithm and its decentralised twin, as the registry "
+        "pairs them), each claim's matrix-wide Holm verdict.",
+        "",
+        "| claim | " + " | ".join(fams) + " |",
+        "| --- |" + " --- |" * len(fams),
+    ]
+    lines += [
+        f"| {claim} | " + " | ".join(cell(ms, i) for ms in fams.values()) + " |" for i, claim in enumerate(claims)
+    ]
+    lines.append("")
+    for f, members in fams.items():
+        others = [c for g, ms in fams.items() if g != f for c in ms]
+        agreed, sides, split, against = 0, [], [], []
+        for i, claim in enumerate(claims):
+            theirs = {v for c in others if (v := verdict(c, i)) is not None}
+            mine = {v for c in members if (v := verdict(c, i)) is not None}
+            if len(theirs) != 1 or not mine:
+                continue
+            agreed += 1
+            (sides if mine == theirs else split if len(mine) > 1 else against).append(claim)
+        if not any(verdict(c, i) is not None for c in members for i in range(len(claims))):
+            lines.append(f"- {f}: no claim tested yet in its columns (seeds per setting above).")
+        else:
+
+            def named(found: list[str]) -> str:
+                return f"{len(found)}" + (f" ({'; '.join(found)})" if found else "")
+
+            lines.append(
+                f"- {f}: of the {agreed} claims its columns test on which every other family's columns agree, "
+                f"its columns side with them on {len(sides)}, are split on {named(split)} and go against them on "
+                f"{named(against)}."
+            )
+    return lines
+
+
+def family_of(column: str) -> str | None:
+    """A paper-reading column's family: the registered algorithms that share its config's schema (an algorithm and
+    its decentralised twin), named in registry order ("maddpg/iddpg"); None for another reading's column."""
+    algo = "maddpg" if column == "paper" else column
+    if algo not in ALGORITHMS:
+        return None
+    return "/".join(n for n, a in ALGORITHMS.items() if a.schema is ALGORITHMS[algo].schema)
 
 
 def _history(m: Manifest) -> list[str]:
@@ -361,11 +429,15 @@ def fig_readings(tested: dict[str, dict], path: Path) -> None:
     save_figure(plt, fig, path, 110)
 
 
-def sensitivity_report(sweep: Path, paper: Path | None = None) -> dict[str, dict]:
+def sensitivity_report(sweep: Path, paper: Path | None = None, root: Path | None = None) -> dict[str, dict]:
     """Write `<sweep>/results.md` and `fig_readings.png`; returns the matrix by column. The study's own facts (its
-    column order and wording, its interim looks) come from `<sweep>/manifest.yaml` (`reporting/manifest.py`)."""
+    column order and wording, its interim looks, other studies' runs it takes in: `also`, relative to `root`, the
+    working directory by default) come from `<sweep>/manifest.yaml` (`reporting/manifest.py`)."""
+    root = root or Path.cwd()
     m = load(sweep)
-    columns = load_columns(sweep, paper, m.columns)
+    also = [Path(f) if Path(f).is_absolute() else root / f for f in m.also]
+    columns = load_columns(sweep, paper, m.columns, also)
+    m.interim_looks += [look for study in also for look in load(study).interim_looks]  # their cells' looks too
     if not columns:
         raise FileNotFoundError(f"sweep={sweep}: no run dir (with a config.yaml) under it")
     tested = matrix_wide(matrix(columns))

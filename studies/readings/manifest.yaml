@@ -1,17 +1,19 @@
 # What this study is, how it ran and what it read when; its cells are read from the runs
 # (python scripts/study_manifest.py <study dir>), not typed.
 name: readings
-question: 'Which readings of what the paper leaves open reproduce its claims: a column per reading of MADDPG, and IDDPG, MAPPO
-  and IPPO under the paper reading.'
+question: 'Which readings of what the paper leaves open reproduce its claims: a column per reading of MADDPG, and IDDPG, MAPPO,
+  IPPO, MASAC and ISAC under the paper reading.'
 commands: [scripts/one_footing_study.sh 0a2c651 1 <cell> ...  (the paper column and the fixed-n top-ups), scripts/ppo_study.sh
     556891d 1 'mappo ippo'  (the on-policy columns), lf-report sweep=studies/readings paper=studies/paper_grid]
 report: results.md
-columns: [paper, respawn, narrow_view, respawn_narrow, prose_case3, iddpg, mappo, ippo]
+columns: [paper, respawn, narrow_view, respawn_narrow, prose_case3, iddpg, mappo, ippo, masac, isac]
+also: [studies/max_entropy]  # the max-entropy columns (MASAC, ISAC) are that study's runs; its interim looks come with them
 intro: Each column is one reading of what the paper leaves open (docs/spec.md#readings), MADDPG, the full protocol (45,000
   episodes, 100,000 greedy steps)
 describe: {iddpg: the paper reading with decentralised critics, mappo: 'the paper reading trained by MAPPO (on-policy, centralised
     values; its own protocol, README)', ippo: the paper reading trained by IPPO (MAPPO with each value seeing its own agent
-    only)}
+    only), masac: 'the paper reading trained by MASAC (soft actor-critic, twin centralised critics; studies/max_entropy)',
+  isac: the paper reading trained by ISAC (MASAC with each critic seeing its own agent only)}
 interim_looks:
 - cells: [narrow_view x case1, narrow_view x case3, respawn x case1, respawn x case2, respawn x case3, respawn x noncom, respawn_narrow
       x case1, respawn_narrow x case2, respawn_narrow x case3, respawn_narrow x noncom, iddpg x case1, iddpg x noncom]
