@@ -63,11 +63,23 @@ def test_the_one_sided_bound_by_hand_and_against_the_one_sided_test() -> None:
 def test_the_iqm_and_its_stratified_bootstrap_by_hand() -> None:
     assert inf.iqm([1, 2, 3, 4, 5, 6, 7, 8]) == 4.5  # the middle half: 3, 4, 5, 6
     assert inf.iqm([0, 0, 1, 100]) == 0.5  # a far seed does not move it
-    pooled_mean = lambda strata: float(np.concatenate(strata).mean())  # noqa: E731
+    pooled_mean = lambda strata: np.concatenate(strata, axis=-1).mean(axis=-1)  # noqa: E731
     # resampled within each stratum, two constant strata always pool to the same mean: a point interval
     assert inf.stratified_bootstrap([[0, 0, 0], [10, 10, 10]], pooled_mean) == (5.0, 5.0, 5.0)
     point, low, high = inf.stratified_bootstrap([[0, 1, 2, 3, 4, 5, 6, 7]], lambda s: inf.iqm(s[0]))
     assert point == 3.5 and low < 3.5 < high and low >= 0 and high <= 7
+
+
+def test_the_bootstrap_s_resamples_in_one_call_are_those_of_a_loop_over_resamples() -> None:
+    strata = [[3.0, 1.0, 4.0, 1.0, 5.0], [9.0, 2.0, 6.0], [5.0, 3.0, 5.0, 8.0, 9.0, 7.0, 9.0, 3.0]]
+    rng = np.random.default_rng(0)  # the reference: one resample at a time, each stratum in turn, scalar statistics
+    draws = []
+    for _ in range(300):
+        resample = [np.asarray(s)[rng.integers(0, len(s), len(s))] for s in strata]
+        draws.append(float(np.mean([inf.iqm(r) for r in resample])) + inf.probability_of_improvement(*resample[:2]))
+    statistic = lambda s: np.mean([inf.iqm(r) for r in s], axis=0) + inf.probability_of_improvement(s[0], s[1])  # noqa: E731
+    _, low, high = inf.stratified_bootstrap(strata, statistic, resamples=300)
+    assert (low, high) == tuple(np.quantile(draws, [0.025, 0.975]))
 
 
 def test_the_probability_of_improvement_by_hand() -> None:

@@ -46,7 +46,7 @@ def cards_md(folder: Path) -> str:
         cells = []
         for key in entries:
             values = [c[key]["bits"] if key in INFORMATION else c[key] for c in group]
-            mean, low, high = stratified_bootstrap([values], lambda s: float(s[0].mean()))
+            mean, low, high = stratified_bootstrap([values], lambda s: s[0].mean(axis=-1))
             above = f"; {sum(c[key]['p'] < 0.05 for c in group)}/{len(group)} above null" if key in INFORMATION else ""
             cells.append(f"{mean:.3f} [{low:.3f}, {high:.3f}]{above}")
         lines.append(f"| {reward} | {algo} | {len(group)} | " + " | ".join(cells) + " |")
@@ -91,7 +91,7 @@ def channel_section(folder: Path) -> list[str]:
     ]
 
     def cell(values: list[float], above: int | None = None) -> str:
-        mean, low, high = stratified_bootstrap([values], lambda s: float(s[0].mean()))
+        mean, low, high = stratified_bootstrap([values], lambda s: s[0].mean(axis=-1))
         return f"{mean:.3f} [{low:.3f}, {high:.3f}]" + ("" if above is None else f"; {above}/{len(values)}")
 
     for (reward, algo), group in sorted(cards.items(), key=lambda kv: (kv[0][1], kv[0][0])):

@@ -80,32 +80,38 @@ def one_sided_bound(a: Sequence[float], b: Sequence[float], level: float = 0.95)
     return diff, diff - float(stats.t.ppf(level, df)) * math.sqrt(va + vb)
 
 
-def iqm(values: Sequence[float]) -> float:
-    """The interquartile mean: the mean of the middle 50% (scipy's 25% trimmed mean)."""
-    return float(stats.trim_mean(np.asarray(values, float), 0.25))
+def iqm(values: Sequence[float] | np.ndarray) -> float | np.ndarray:
+    """The interquartile mean of the last axis: the mean of its middle 50% (scipy's 25% trimmed mean)."""
+    return stats.trim_mean(np.asarray(values, float), 0.25, axis=-1)
 
 
 def stratified_bootstrap(
     strata: Sequence[Sequence[float]],
-    statistic: Callable[[list[np.ndarray]], float],
+    statistic: Callable[[list[np.ndarray]], float | np.ndarray],
     resamples: int = 2000,
     level: float = 0.95,
     seed: int = 0,
 ) -> tuple[float, float, float]:
     """`statistic` of the strata and its percentile interval, resampling each stratum's values (seeds) within
-    the stratum (a setting, a training), as Agarwal et al. do over tasks. A fixed seed: a report repeats."""
+    the stratum (a setting, a training), as Agarwal et al. do over tasks. A fixed seed: a report repeats.
+
+    `statistic` reduces the last axis of each stratum's array: it is given the strata once as they are and once
+    with every resample a row, so that the resamples are one call of it (the draws are made one resample at a
+    time, in the order a loop over resamples would make them)."""
     rng = np.random.default_rng(seed)
     arrays = [np.asarray(s, float) for s in strata]
     point = statistic(arrays)
-    draws = [statistic([s[rng.integers(0, len(s), len(s))] for s in arrays]) for _ in range(resamples)]
+    picks = [[rng.integers(0, len(s), len(s)) for s in arrays] for _ in range(resamples)]
+    draws = statistic([s[np.stack([p[i] for p in picks])] for i, s in enumerate(arrays)])
     low, high = np.quantile(draws, [(1 - level) / 2, (1 + level) / 2])
     return float(point), float(low), float(high)
 
 
-def probability_of_improvement(x: Sequence[float], y: Sequence[float]) -> float:
-    """P(X > Y) + P(X = Y) / 2 over every pair of a seed of x and a seed of y (the Mann-Whitney U over n m)."""
-    x, y = np.asarray(x, float)[:, None], np.asarray(y, float)[None, :]
-    return float(((x > y) + 0.5 * (x == y)).mean())
+def probability_of_improvement(x: Sequence[float] | np.ndarray, y: Sequence[float] | np.ndarray) -> float | np.ndarray:
+    """P(X > Y) + P(X = Y) / 2 over every pair of a seed of x and a seed of y (the Mann-Whitney U over n m), along
+    the last axis."""
+    x, y = np.asarray(x, float)[..., :, None], np.asarray(y, float)[..., None, :]
+    return ((x > y) + 0.5 * (x == y)).mean(axis=(-2, -1))
 
 
 def variance_components(groups: Sequence[Sequence[float]]) -> dict[str, float]:
