@@ -23,11 +23,22 @@ def pytest_configure(config) -> None:
         os.environ[var] = str(home / sub)
     for var in [v for v in os.environ if v.startswith(LEAKY_PREFIXES)]:
         del os.environ[var]
+    share_the_cores()
     # The commands' process tuning before torch loads (importing the package does none): on an AMD CPU MKL's own
     # kernels (lf_torchrl/runtime/mkl.py), so the tests train on the matmuls the commands they start do.
     from lf_torchrl.runtime import prepare_process
 
     prepare_process([], "pytest")
+
+
+def share_the_cores() -> None:
+    """Under xdist, each worker on its own share of the cores (its subprocesses inherit it): `threads: auto` and
+    torch's default then use that share, where two workers that each wanted every core slowed each other far
+    more than twice."""
+    worker, count = os.environ.get("PYTEST_XDIST_WORKER"), int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+    cores = sorted(os.sched_getaffinity(0))
+    if worker is not None and 1 < count <= len(cores) and not os.environ.get("LF_NO_PIN"):
+        os.sched_setaffinity(0, cores[int(worker.removeprefix("gw")) % count :: count])
 
 
 def pytest_unconfigure(config) -> None:

@@ -29,12 +29,13 @@ from runs import TINY, TINY_PPO
 DIGITS = Path(__file__).with_name("footing_digits.json")
 # MADDPG: one seed in fp32 (the grid's footing), and a two-seed bf16 population of respawn x case 3 (the
 # study's); MAPPO and IPPO: a two-seed fp32 population (their study's footing). Each case is held to the
-# numerics version of its algorithm.
+# numerics version of its algorithm. Two threads, as every recorded machine's `threads: auto` gave (a sum may
+# split by the threads; the suite's workers each have one core).
 CASES = {
-    "fp32": [*TINY, "reward=case2"],
-    "bf16": [*TINY, "reading=respawn", "reward=case3", "algo.precision=bf16", "experiment.seeds=2"],
-    "mappo_fp32": [*TINY_PPO, "algo=mappo", "reward=case1", "experiment.seeds=2"],
-    "ippo_fp32": [*TINY_PPO, "algo=ippo", "reward=case1", "experiment.seeds=2"],
+    "fp32": [*TINY, "reward=case2", "threads=2"],
+    "bf16": [*TINY, "reading=respawn", "reward=case3", "algo.precision=bf16", "experiment.seeds=2", "threads=2"],
+    "mappo_fp32": [*TINY_PPO, "algo=mappo", "reward=case1", "experiment.seeds=2", "threads=2"],
+    "ippo_fp32": [*TINY_PPO, "algo=ippo", "reward=case1", "experiment.seeds=2", "threads=2"],
 }
 
 

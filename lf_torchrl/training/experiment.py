@@ -72,10 +72,11 @@ class Experiment:
         algorithm_class(cfg.algo.name).check(cfg.algo, cfg.reward.commands)  # before anything is written
         recorded = earlier_stretches(resume_from)[-1].get("threads") if resume_from is not None else None
         threads = run_threads(cfg.threads, recorded)  # fixed for the run (None: `threads: follow`)
-        if cfg.algo.get("compile", False) and torch.device(cfg.device).type == "cpu" and threads != 1:
+        if cfg.algo.get("compile", False) and torch.device(cfg.device).type == "cpu" and cfg.threads != 1:
             # Two runs of one config at threads=2 differed from the first update (tiny MAPPO): inductor's CPU sums
-            # depend on the threads. auto and follow become 1; another count is refused.
-            if isinstance(cfg.threads, int) and cfg.threads > 0:
+            # depend on the threads. auto and follow become 1 (and say so, on a one-core process too); another
+            # count is refused.
+            if isinstance(cfg.threads, int):
                 raise ValueError(
                     f"algo.compile=true needs threads=1 on a CPU (threads={cfg.threads}): the compiled loss sums in an "
                     "order that depends on the threads, so the run would not repeat its digits or resume bit for bit"
