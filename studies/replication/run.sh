@@ -6,35 +6,24 @@
 # same line (resume=auto). The footing (CPU, precision, threads) is recorded in each run's summary.json.
 #   studies/replication/run.sh <commit> <out dir> <algo> [threads] [rewards]
 #   e.g. studies/replication/run.sh 9e9b42a /work/replicates maddpg 1 "case2 noncom case1 case3"
-# The pinned commit predates the packaged layout: it is driven by `python -m lf_torchrl.<tool>` in its worktree.
+# The pinned commit predates the packaged layout: studies/lib.sh's `tool` runs `python -m lf_torchrl.<tool>` there.
 set -euo pipefail
-commit=${1:?usage: run.sh <commit> <out dir> <algo> [threads] [rewards]}
-out=${2:?usage: run.sh <commit> <out dir> <algo> [threads] [rewards]}
-algo=${3:?usage: run.sh <commit> <out dir> <algo> [threads] [rewards]}
-threads=${4:-1}
-rewards=${5:-case2 noncom case1 case3}
+. "$(dirname "$0")/../lib.sh"
 first=20
 seeds=10
+default_rewards="case2 noncom case1 case3"
+study_args "$@"
 case $algo in
   maddpg) protocol=(experiment=paper algo.precision=fp32) ;;   # fp32: bf16 is emulated on an AVX2 CPU
   mappo) protocol=(experiment=ppo logger=none) ;;
   *) echo "run.sh: algo must be maddpg or mappo, not '$algo'" >&2; exit 2 ;;
 esac
-repo=$(git rev-parse --show-toplevel)
-wt=${STUDY_WORKTREE:-$repo/../replication-$commit}
-[ -d "$wt" ] || git -C "$repo" worktree add --detach "$wt" "$commit"
-py=${STUDY_PYTHON:-python}  # a python whose lf_torchrl is the worktree's (PYTHONPATH below makes it so)
+study_worktree replication
 mkdir -p "$out"
 for reward in $rewards; do
   cell=${reward}_${algo}
-  (cd "$wt" && PYTHONPATH="$wt" "$py" -m lf_torchrl.train reading=paper algo="$algo" reward="$reward" \
-    seed=$first experiment.seeds=$seeds threads="$threads" resume=auto "${protocol[@]}" \
-    hydra.run.dir="$out/${cell}_seed$first")
-  for s in $(seq $first $((first + seeds - 1))); do
-    d=$out/${cell}_seed$s
-    [ -f "$d/eval.json" ] || (cd "$wt" && PYTHONPATH="$wt" "$py" -m lf_torchrl.evaluate run="$d" threads="$threads")
-    [ -f "$d/analysis.json" ] || (cd "$wt" && PYTHONPATH="$wt" "$py" -m lf_torchrl.analyze run="$d" threads="$threads")
-    [ -f "$d/policy.pt" ] || (cd "$wt" && PYTHONPATH="$wt" "$py" -m lf_torchrl.evaluate run="$d" export="$d/policy.pt" threads="$threads")
-  done
+  tool train reading=paper algo="$algo" reward="$reward" seed=$first experiment.seeds=$seeds threads="$threads" \
+    resume=auto "${protocol[@]}" hydra.run.dir="$out/${cell}_seed$first"
+  finish_seeds "$out/${cell}_seed" $first $seeds eval analysis policy
   echo "replication: $cell seeds $first-$((first + seeds - 1)) done" >&2
 done

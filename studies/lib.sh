@@ -1,0 +1,71 @@
+# What the studies' run scripts share; a script sources it: . "$(dirname "$0")/../lib.sh"
+#   study_args "$@"             <commit> <out dir> <algo> [threads] [rewards]: sets commit, out, algo, threads,
+#                               rewards (default: $default_rewards)
+#   study_worktree <name>       the git worktree of $commit the runs train from ($STUDY_WORKTREE, or
+#                               ../<name>-<commit> beside the repo, made if missing) -> $wt
+#   tool <command> <args...>    lf-<command> of the worktree's code, run in it ($STUDY_PYTHON: a python with the
+#                               dependencies; a commit from before the packaged layout runs `-m lf_torchrl.<command>`)
+#   finish_seeds <prefix> <first> <count> <steps...>
+#                               for each seed's run dir <prefix><seed>, the steps not done yet, in order: eval,
+#                               analysis, policy, card (the policy file's channel card)
+#   collect <root> <runs> <first> <count>
+#                               each cell of <root> whose seeds all have a policy file -> <runs>/ (no checkpoint)
+
+study_args() {
+  local usage="usage: run.sh <commit> <out dir> <algo> [threads] [rewards]"
+  commit=${1:?$usage}
+  out=${2:?$usage}
+  algo=${3:?$usage}
+  threads=${4:-1}
+  rewards=${5:-$default_rewards}
+}
+
+study_worktree() {
+  local repo
+  repo=$(git rev-parse --show-toplevel)
+  wt=${STUDY_WORKTREE:-$repo/../$1-$commit}
+  [ -d "$wt" ] || git -C "$repo" worktree add --detach "$wt" "$commit"
+  py=${STUDY_PYTHON:-python}  # PYTHONPATH below makes its lf_torchrl the worktree's
+}
+
+tool() {
+  if [ -f "$wt/lf_torchrl/cli/commands.py" ]; then
+    (cd "$wt" && PYTHONPATH="$wt" "$py" -c "from lf_torchrl.cli.commands import $1; $1()" "${@:2}")
+  else
+    (cd "$wt" && PYTHONPATH="$wt" "$py" -m "lf_torchrl.$1" "${@:2}")
+  fi
+}
+
+finish_seeds() {
+  local prefix=$1 first=$2 count=$3 s d step
+  for s in $(seq "$first" $((first + count - 1))); do
+    d=$prefix$s
+    for step in "${@:4}"; do
+      case $step in
+        eval) [ -f "$d/eval.json" ] || tool evaluate run="$d" threads="$threads" ;;
+        analysis) [ -f "$d/analysis.json" ] || tool analyze run="$d" threads="$threads" ;;
+        policy) [ -f "$d/policy.pt" ] || tool evaluate run="$d" export="$d/policy.pt" threads="$threads" ;;
+        card) [ -f "$d/policy.channel_card.json" ] || tool analyze run="$d/policy.pt" card=only threads="$threads" ;;
+        *) echo "finish_seeds: no step '$step' (eval, analysis, policy, card)" >&2; return 2 ;;
+      esac
+    done
+  done
+}
+
+collect() {
+  local root=$1 runs=$2 first=$3 count=$4 seed0 cell ready s f
+  mkdir -p "$runs"
+  for seed0 in "$root"/*_seed"$first"; do
+    cell=$(basename "$seed0" _seed"$first")
+    ready=1
+    for s in $(seq "$first" $((first + count - 1))); do [ -f "$root/${cell}_seed$s/policy.pt" ] || ready=0; done
+    [ "$ready" = 1 ] || { echo "collect: $cell not finished" >&2; continue; }
+    for s in $(seq "$first" $((first + count - 1))); do
+      mkdir -p "$runs/${cell}_seed$s"
+      for f in config.yaml summary.json metrics.csv eval.json analysis.json policy.pt policy.channel_card.json; do
+        [ ! -f "$root/${cell}_seed$s/$f" ] || cp "$root/${cell}_seed$s/$f" "$runs/${cell}_seed$s/"
+      done
+    done
+    echo "collect: $cell" >&2
+  done
+}

@@ -1,0 +1,48 @@
+"""studies/lib.sh, what the studies' run scripts share: each seed's missing steps in order, and a cell collected
+only when every seed is finished, without its checkpoint."""
+
+import subprocess
+from pathlib import Path
+
+LIB = Path(__file__).resolve().parents[1] / "studies" / "lib.sh"
+
+
+def bash(script: str, cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run(["bash", "-c", f"set -euo pipefail; . {LIB}; {script}"], cwd=cwd, capture_output=True, text=True)
+
+
+def test_finish_seeds_runs_each_seeds_missing_steps_in_order(tmp_path: Path) -> None:
+    for s in (0, 1):
+        (tmp_path / f"cell_seed{s}").mkdir()
+    (tmp_path / "cell_seed1" / "eval.json").write_text("{}")  # seed 1 was evaluated before a stop
+    stub = 'threads=1; tool() { echo "$@" >> calls; }'
+    done = bash(f"{stub}; finish_seeds cell_seed 0 2 eval policy card", tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "calls").read_text().splitlines() == [
+        "evaluate run=cell_seed0 threads=1",
+        "evaluate run=cell_seed0 export=cell_seed0/policy.pt threads=1",
+        "analyze run=cell_seed0/policy.pt card=only threads=1",
+        "evaluate run=cell_seed1 export=cell_seed1/policy.pt threads=1",
+        "analyze run=cell_seed1/policy.pt card=only threads=1",
+    ]
+    refused = bash(f"{stub}; finish_seeds cell_seed 0 1 evaluate", tmp_path)
+    assert refused.returncode == 2 and "no step 'evaluate'" in refused.stderr
+
+
+def test_collect_copies_a_finished_cell_without_its_checkpoint_and_leaves_an_unfinished_one(tmp_path: Path) -> None:
+    root = tmp_path / "root"
+    for cell, finished in (("case2_masac", 2), ("case1_masac", 1)):
+        for s in (0, 1):
+            d = root / f"{cell}_seed{s}"
+            d.mkdir(parents=True)
+            for f in ("config.yaml", "metrics.csv", "checkpoint.pt", *(["policy.pt"] if s < finished else [])):
+                (d / f).write_text(f)
+    done = bash("collect root runs 0 2", tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "collect: case1_masac not finished" in done.stderr
+    assert sorted(p.name for p in (tmp_path / "runs").iterdir()) == ["case2_masac_seed0", "case2_masac_seed1"]
+    assert sorted(p.name for p in (tmp_path / "runs" / "case2_masac_seed1").iterdir()) == [
+        "config.yaml",
+        "metrics.csv",
+        "policy.pt",
+    ]
