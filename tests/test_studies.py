@@ -8,7 +8,9 @@ LIB = Path(__file__).resolve().parents[1] / "studies" / "lib.sh"
 
 
 def bash(script: str, cwd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run(["bash", "-c", f"set -euo pipefail; . {LIB}; {script}"], cwd=cwd, capture_output=True, text=True)
+    return subprocess.run(
+        ["bash", "-c", f"set -euo pipefail; . {LIB}; {script}"], cwd=cwd, capture_output=True, text=True
+    )
 
 
 def test_finish_seeds_runs_each_seeds_missing_steps_in_order(tmp_path: Path) -> None:
