@@ -1,14 +1,18 @@
 """The README's numbers come from the runs: its results block, regenerated from the committed grid, is what the
 README holds, and the README stays a page for users."""
 
+import json
 import re
 from pathlib import Path
 
 from lf_torchrl.reporting.readme import (
+    CHANNEL_END,
+    CHANNEL_START,
     END,
     REPLICATION_END,
     REPLICATION_START,
     START,
+    channel_block,
     replication_block,
     results_block,
     write_readme,
@@ -47,3 +51,22 @@ def test_the_readme_is_for_users() -> None:
     # no issue numbers or commit hashes
     assert not re.search(r"\bissue \d+|\b[0-9a-f]{7,40}\b(?![0-9a-f])", text.replace(START, ""))
     assert "../shared" not in text
+
+
+def test_the_readme_channel_block_is_what_the_committed_teams_give(monkeypatch) -> None:
+    monkeypatch.chdir(ROOT)
+    text = README.read_text()
+    block = text[text.index(CHANNEL_START) : text.index(CHANNEL_END) + len(CHANNEL_END)]
+    assert block == channel_block(Path("studies/replication/runs"))
+
+
+def test_the_channel_block_counts_and_divides_what_it_is_given(tmp_path: Path) -> None:
+    for seed, (bits, p) in enumerate([(0.2, 0.01), (0.1, 0.5)]):  # one team above its null, one not
+        card = {"reward": "case2", "algo": "maddpg", "signalling_bearing": {"bits": bits, "p": p}, "influence": 0.3}
+        (tmp_path / f"case2_maddpg_seed{seed}.channel_card.json").write_text(json.dumps(card))
+    played = {"self_play_mean": 50.0, "cross_play_mean": 25.0, "relabelled_cross_play_mean": 40.0}
+    (tmp_path / "crossplay_case2_maddpg.json").write_text(json.dumps(played))
+    block = channel_block(tmp_path)
+    assert "| maddpg | case2 | 2 | 0.150: 1 of 2 | 0.300 | 50.0 / 25.0 / 40.0 |" in block
+    assert "above their permutation null in 1 of 2 teams" in block
+    assert "keeps 50% of its self-play captures, and 80% with its commands relabelled" in block

@@ -53,6 +53,16 @@ def cards_md(folder: Path) -> str:
     return "\n".join(lines) + "\n"
 
 
+def load_crossplay(folder: Path) -> dict[tuple[str, str], dict]:
+    """Every cross-play result under `folder` (`lf-analyze crossplay=`: crossplay_<setting>_<algo>.json), by
+    (setting, algorithm)."""
+    found = {}
+    for path in sorted(folder.rglob("crossplay_*.json")):
+        reward, algo = path.stem.removeprefix("crossplay_").split("_", 1)
+        found[(reward, algo)] = json.loads(path.read_text())
+    return found
+
+
 def write_cards(folder: Path) -> Path:
     path = folder / "channel_cards.md"
     path.write_text(cards_md(folder))
@@ -65,11 +75,7 @@ def channel_section(folder: Path) -> list[str]:
     cards = load_cards(folder)
     if not cards:
         return []
-    crossplay = {}
-    for path in sorted(folder.rglob("crossplay_*.json")):
-        got = json.loads(path.read_text())
-        reward, algo = path.stem.removeprefix("crossplay_").split("_", 1)
-        crossplay[(reward, algo)] = got
+    crossplay = load_crossplay(folder)
     agreement = {}
     for path in sorted(folder.rglob("lexicon_*.json")):
         got = json.loads(path.read_text())

@@ -1,7 +1,8 @@
 """The README's generated blocks: `lf-report readme=README.md grid=<sweep>` (the results block: captures per
-setting, the leader's share, each of the paper's claims with its test) and `lf-report readme=README.md
+setting, the leader's share, each of the paper's claims with its test), `lf-report readme=README.md
 replication=<study>` (which claims replicate in each column, and what the replicates say about a gap between the
-first two trainings).
+first two trainings) and `lf-report readme=README.md cards=<folder>` (the channel: what the leaders' commands carry,
+how far a command moves a follower, and what a team keeps with another seed's followers).
 
 Each block sits between two markers; everything between them is written here from the runs, sentences included, so
 no number or count in it is typed by hand. `tests/test_readme.py` regenerates both and fails where the README
@@ -12,6 +13,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from lf_torchrl.reporting.results import ALPHA, SETTINGS, claims, load_runs, mean_ci, per_setting
 
 START = "<!-- results: written by `lf-report readme=README.md grid=studies/paper_grid`; edit the runs, not this -->"
@@ -21,6 +24,10 @@ REPLICATION_START = (
     "edit the runs, not this -->"
 )
 REPLICATION_END = "<!-- replication: end -->"
+CHANNEL_START = (
+    "<!-- channel: written by `lf-report readme=README.md cards=studies/replication/runs`; edit the runs, not this -->"
+)
+CHANNEL_END = "<!-- channel: end -->"
 NAMES = {"case1": "Case 1", "case2": "Case 2", "case3": "Case 3", "noncom": "non-COM"}
 
 
@@ -99,6 +106,58 @@ def replication_block(study: Path) -> str:
     return "\n".join(lines)
 
 
+def channel_block(folder: Path) -> str:
+    """The channel block's text (markers included) from the channel cards and cross-play results under `folder`."""
+    from lf_torchrl.reporting.cards import load_cards, load_crossplay
+
+    cards, crossplay = load_cards(folder), load_crossplay(folder)
+    if not cards:
+        raise FileNotFoundError(f"cards={folder}: no channel_card.json under it (lf-analyze run=<...> card=only)")
+    lines = [
+        CHANNEL_START,
+        f"Does a command mean anything, does anyone listen, and is the meaning shared ({folder.as_posix()}: each COM "
+        "team's channel card, and each setting's teams played with one another's; means over the teams)?",
+        "",
+        "| column | setting | teams | I(command; prey's bearing), bits: teams above their null | a follower's force "
+        "moved by the command it hears | captures an episode: self-play / another seed's followers / relabelled |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    kept: dict[str, list[tuple[float, float]]] = {}
+    above = total = 0
+    for (reward, algo), group in sorted(cards.items(), key=lambda kv: (kv[0][1], kv[0][0])):
+        bits = np.mean([c["signalling_bearing"]["bits"] for c in group])
+        n_above = sum(c["signalling_bearing"]["p"] < 0.05 for c in group)
+        above, total = above + n_above, total + len(group)
+        x = crossplay.get((reward, algo))
+        played = "-"
+        if x is not None:
+            played = f"{x['self_play_mean']:.1f} / {x['cross_play_mean']:.1f} / {x['relabelled_cross_play_mean']:.1f}"
+            kept.setdefault(algo, []).append(
+                (x["cross_play_mean"] / x["self_play_mean"], x["relabelled_cross_play_mean"] / x["self_play_mean"])
+            )
+        influence = np.mean([c["influence"] for c in group])
+        lines.append(
+            f"| {algo} | {reward} | {len(group)} | {bits:.3f}: {n_above} of {len(group)} | {influence:.3f} | {played} |"
+        )
+    lines += [
+        "",
+        f"- The leader's commands carry the prey's bearing above their permutation null in {above} of {total} teams.",
+    ]
+
+    def span(values: list[float]) -> str:
+        low, high = round(100 * min(values)), round(100 * max(values))
+        return f"{low}%" if low == high else f"{low}-{high}%"
+
+    for algo, ratios in kept.items():
+        lines.append(
+            f"- {algo}: with another seed's followers a team keeps {span([r[0] for r in ratios])} of its self-play "
+            f"captures, and {span([r[1] for r in ratios])} with its commands relabelled onto theirs "
+            f"({len(ratios)} setting{'s' if len(ratios) > 1 else ''})."
+        )
+    lines.append(CHANNEL_END)
+    return "\n".join(lines)
+
+
 def write_block(readme: Path, start: str, end: str, block: str) -> bool:
     """Replace the block between `start` and `end` in `readme` with `block`; whether the file changed."""
     text = readme.read_text()
@@ -112,9 +171,14 @@ def write_block(readme: Path, start: str, end: str, block: str) -> bool:
     return new != text
 
 
-def write_readme(readme: Path, grid: Path | None = None, replication: Path | None = None) -> bool:
-    """Write the results block from `grid` and/or the replication block from `replication`; whether it changed."""
+def write_readme(
+    readme: Path, grid: Path | None = None, replication: Path | None = None, cards: Path | None = None
+) -> bool:
+    """Write the results block from `grid`, the replication block from `replication` and the channel block from
+    `cards`, those given; whether the README changed."""
     changed = False
+    if cards is not None:
+        changed |= write_block(readme, CHANNEL_START, CHANNEL_END, channel_block(cards))
     if grid is not None:
         changed |= write_block(readme, START, END, results_block(grid))
     if replication is not None:

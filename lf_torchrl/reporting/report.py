@@ -189,7 +189,8 @@ class ReportArgs:
     replication: str | None = None  # a study whose manifest names trainings of the same columns
     cards: str | None = None  # a folder of channel cards (lf-analyze card=...): their summary per setting
     emergence: str | None = None  # a folder of runs trained with experiment.channel_curves=true: when a language forms
-    readme: str | None = None  # a README whose results block to write from `grid` (and replication block, if given)
+    readme: str | None = None  # a README whose generated blocks to write: results from `grid`, and from
+    # `replication` and `cards` if given, their blocks
     grid: str = "studies/paper_grid"  # with readme: the grid the block reports
 
 
@@ -197,6 +198,14 @@ class ReportArgs:
 def main(argv: list[str] | None = None) -> None:
     """`lf-report sweep=<dir> [algo=maddpg]`, or over several readings `lf-report sweep=<dir> [paper=<dir>]`."""
     a, _ = parse_args(argv, ReportArgs, "lf-report")
+    if a.readme is not None:
+        from lf_torchrl.reporting.readme import write_readme
+
+        study = None if a.replication is None else Path(a.replication)
+        cards = None if a.cards is None else Path(a.cards)
+        changed = write_readme(Path(a.readme), Path(a.grid), study, cards)
+        print(f"lf-report: {a.readme}'s generated blocks {'written' if changed else 'unchanged'}", file=sys.stderr)
+        return
     if a.cards is not None:
         from lf_torchrl.reporting.cards import write_cards
 
@@ -208,13 +217,6 @@ def main(argv: list[str] | None = None) -> None:
         for (reward, algo), s in sorted(write_emergence(Path(a.emergence)).items()):
             print(f"{reward} x {algo}: a protocol formed in {s['formed']} of {len(s['seeds'])} seeds", file=sys.stderr)
         print(f"lf-report: {Path(a.emergence) / 'emergence.md'}", file=sys.stderr)
-        return
-    if a.readme is not None:
-        from lf_torchrl.reporting.readme import write_readme
-
-        study = None if a.replication is None else Path(a.replication)
-        changed = write_readme(Path(a.readme), Path(a.grid), study)
-        print(f"lf-report: {a.readme}'s generated blocks {'written' if changed else 'unchanged'}", file=sys.stderr)
         return
     if a.replication is not None:
         from lf_torchrl.reporting.replication import replication_report
