@@ -6,11 +6,13 @@
 # same line (resume=auto). The footing (CPU, precision, threads) is recorded in each run's summary.json.
 #   studies/replication/run.sh <commit> <out dir> <algo> [threads] [rewards]
 #   e.g. studies/replication/run.sh 9e9b42a /work/replicates maddpg 1 "case2 noncom case1 case3"
+#   then studies/replication/run.sh collect <out dir>   (finished cells -> runs/, no checkpoints; or collect.sh)
 # The pinned commit predates the packaged layout: studies/lib.sh's `tool` runs `python -m lf_torchrl.<tool>` there.
 set -euo pipefail
 . "$(dirname "$0")/../lib.sh"
 first=20
 seeds=10
+if [ "${1:-}" = collect ]; then collect "${2:?usage: run.sh collect <out dir>}" "$(dirname "$0")/runs" $first $seeds; exit; fi
 default_rewards="case2 noncom case1 case3"
 study_args "$@"
 case $algo in
