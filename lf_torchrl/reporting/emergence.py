@@ -84,10 +84,15 @@ def signals(curve: Curve, bar: float) -> list[bool]:
     return [s > max(n, bar) for s, n in zip(e[SIGNAL], e[f"{SIGNAL}_null95"], strict=True)]
 
 
+def listened(curve: Curve, bar: float) -> list[bool]:
+    """At each evaluation: is its followers' causal influence above `bar`?"""
+    return [i > bar for i in curve.entries[LISTEN]]
+
+
 def formed_from(curve: Curve, bars: dict[str, float]) -> list[bool]:
     """At each evaluation: does the seed signal and is it listened to (each above its bar)?"""
-    listened = [i > bars[LISTEN] for i in curve.entries[LISTEN]]
-    return [s and li for s, li in zip(signals(curve, bars[SIGNAL]), listened, strict=True)]
+    heard = listened(curve, bars[LISTEN])
+    return [s and li for s, li in zip(signals(curve, bars[SIGNAL]), heard, strict=True)]
 
 
 def onset(flags: list[bool], frames: list[int]) -> int | None:
@@ -109,12 +114,11 @@ def column_summary(curves: list[Curve], untrained: list[dict[str, float]]) -> di
     bars = {key: max(u[key] for u in untrained) for key in (SIGNAL, LISTEN)}
     seeds = []
     for c in curves:
-        listened = [i > bars[LISTEN] for i in c.entries[LISTEN]]
         seeds.append(
             {
                 "seed": c.seed,
                 "signals_first": first(signals(c, bars[SIGNAL]), c.frames),
-                "listened_first": first(listened, c.frames),
+                "listened_first": first(listened(c, bars[LISTEN]), c.frames),
                 "formed_from": onset(formed_from(c, bars), c.frames),
                 "final": {k: v[-1] for k, v in c.entries.items()},
             }
@@ -153,10 +157,8 @@ def figure(algo: str, cells: dict[str, tuple[list[Curve], dict]], path: Path) ->
             ax.set_xlabel("env-steps a seed", fontsize=7)
             ax.tick_params(labelsize=6)
         frames = sorted({f for c in curves for f in c.frames})
-        bars = summary["bars"]
-        share = [
-            sum(f in c.frames and formed_from(c, bars)[c.frames.index(f)] for c in curves) / len(curves) for f in frames
-        ]
+        both = [dict(zip(c.frames, formed_from(c, summary["bars"]), strict=True)) for c in curves]
+        share = [sum(b.get(f, False) for b in both) / len(curves) for f in frames]
         row[-1].step(frames, share, where="post", color="black")
         row[-1].set_ylim(-0.05, 1.05)
         row[-1].set_title(f"{reward}: share of seeds signalling and listened to", fontsize=7)
