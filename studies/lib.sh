@@ -8,8 +8,10 @@
 #   finish_seeds <prefix> <first> <count> <steps...>
 #                               for each seed's run dir <prefix><seed>, the steps not done yet, in order: eval,
 #                               analysis, policy, card (the policy file's channel card)
-#   collect <root> <runs> <first> <count>
-#                               each cell of <root> whose seeds all have a policy file -> <runs>/ (no checkpoint)
+#   collect <root> <runs> <first> <count> <files...>
+#                               each cell of <root> whose seeds all have every file named (a non-COM cell no
+#                               policy.channel_card.json) -> those files in <runs>/ (never a checkpoint); a cell
+#                               that lacks one is named with the first file missing, and left
 
 study_args() {
   local usage="usage: run.sh <commit> <out dir> <algo> [threads] [rewards]"
@@ -53,16 +55,22 @@ finish_seeds() {
 }
 
 collect() {
-  local root=$1 runs=$2 first=$3 count=$4 seed0 cell ready s f
+  local root=$1 runs=$2 first=$3 count=$4 seed0 cell s f missing
   mkdir -p "$runs"
   for seed0 in "$root"/*_seed"$first"; do
+    [ -d "$seed0" ] || continue
     cell=$(basename "$seed0" _seed"$first")
-    ready=1
-    for s in $(seq "$first" $((first + count - 1))); do [ -f "$root/${cell}_seed$s/policy.pt" ] || ready=0; done
-    [ "$ready" = 1 ] || { echo "collect: $cell not finished" >&2; continue; }
+    missing=
+    for s in $(seq "$first" $((first + count - 1))); do
+      for f in "${@:5}"; do
+        [ "$f" = policy.channel_card.json ] && [[ $cell == noncom_* ]] && continue  # no command: no card
+        [ -f "$root/${cell}_seed$s/$f" ] || { missing="${cell}_seed$s/$f"; break 2; }
+      done
+    done
+    [ -z "$missing" ] || { echo "collect: $cell not finished (no $missing)" >&2; continue; }
     for s in $(seq "$first" $((first + count - 1))); do
       mkdir -p "$runs/${cell}_seed$s"
-      for f in config.yaml summary.json metrics.csv eval.json analysis.json policy.pt policy.channel_card.json; do
+      for f in "${@:5}"; do
         [ ! -f "$root/${cell}_seed$s/$f" ] || cp "$root/${cell}_seed$s/$f" "$runs/${cell}_seed$s/"
       done
     done

@@ -9,6 +9,7 @@ import pytest
 
 # What a developer's environment may hold that a new user's does not: logins, tokens, cluster addresses.
 LEAKY_PREFIXES = ("WANDB_", "RAY_", "SLURM_", "SUBMITIT_")
+SUITE_CORES = "LF_SUITE_CORES"  # the cores the suite was started on, before a worker took its share
 
 
 def pytest_configure(config) -> None:
@@ -37,7 +38,8 @@ def share_the_cores() -> None:
     more than twice."""
     worker, count = os.environ.get("PYTEST_XDIST_WORKER"), int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
     cores = sorted(os.sched_getaffinity(0))
-    if worker is not None and 1 < count <= len(cores) and not os.environ.get("LF_NO_PIN"):
+    os.environ.setdefault(SUITE_CORES, ",".join(map(str, cores)))  # the controller's: every worker inherits it
+    if worker is not None and 1 < count <= len(cores):
         os.sched_setaffinity(0, cores[int(worker.removeprefix("gw")) % count :: count])
 
 
@@ -45,6 +47,20 @@ def pytest_unconfigure(config) -> None:
     home = getattr(config, "_lf_home", None)
     if home is not None:
         shutil.rmtree(home, ignore_errors=True)
+
+
+@pytest.fixture
+def every_core():
+    """The test on every core the suite was started on (an xdist worker has its share only), for what
+    `threads: auto` does with more than one; yields their count, and gives the worker its share back after."""
+    import torch
+
+    own, threads = os.sched_getaffinity(0), torch.get_num_threads()
+    cores = {int(c) for c in os.environ[SUITE_CORES].split(",")}
+    os.sched_setaffinity(0, cores)
+    yield len(cores)
+    os.sched_setaffinity(0, own)
+    torch.set_num_threads(threads)
 
 
 @pytest.fixture(scope="module")

@@ -80,6 +80,8 @@ def test_the_bootstrap_s_resamples_in_one_call_are_those_of_a_loop_over_resample
     statistic = lambda s: np.mean([inf.iqm(r) for r in s], axis=0) + inf.probability_of_improvement(s[0], s[1])  # noqa: E731
     _, low, high = inf.stratified_bootstrap(strata, statistic, resamples=300)
     assert (low, high) == tuple(np.quantile(draws, [0.025, 0.975]))
+    with pytest.raises(ValueError, match="reduce the last axis"):  # a statistic of one resample, not of many
+        inf.stratified_bootstrap(strata, lambda s: float(s[0].mean()))
 
 
 def test_the_probability_of_improvement_by_hand() -> None:

@@ -269,7 +269,8 @@ def test_a_compiled_loss_trains_as_eager_up_to_reordering_on_its_own_footing_and
     weights after every update of the tiny run), recorded as its own footing (eager's does not change), and a
     stopped compiled run resumes to the straight one's numbers, bit for bit."""
     eager = run(tiny_cfg("algo=mappo", "threads=1"), tmp_path / "eager")
-    compiled = run(tiny_cfg("algo=mappo", "algo.compile=true", "threads=auto"), tmp_path / "compiled")  # runs at 1
+    # threads=0, the old name of follow: compiled, it runs at 1 (as auto and follow do)
+    compiled = run(tiny_cfg("algo=mappo", "algo.compile=true", "threads=0"), tmp_path / "compiled")
     assert "threads: 1\n" in (tmp_path / "compiled" / "config.yaml").read_text()
     assert eager["provenance"]["compiled"] is False and " compiled " not in eager["provenance"]["footing"]
     assert compiled["provenance"]["compiled"] is True

@@ -69,4 +69,7 @@ def test_the_channel_block_counts_and_divides_what_it_is_given(tmp_path: Path) -
     block = channel_block(tmp_path)
     assert "| maddpg | case2 | 2 | 0.150: 1 of 2 | 0.300 | 50.0 / 25.0 / 40.0 |" in block
     assert "above their permutation null in 1 of 2 teams" in block
-    assert "keeps 50% of its self-play captures, and 80% with its commands relabelled" in block
+    assert (
+        "the teams capture 50% of what they capture in self-play, and 80% with the leader's commands relabelled"
+        in block
+    )

@@ -168,7 +168,7 @@ def busy_process() -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-c", "while True: pass"])
 
 
-def test_the_default_config_gives_the_same_digits_beside_a_busy_process(tmp_path: Path) -> None:
+def test_the_default_config_gives_the_same_digits_beside_a_busy_process(tmp_path: Path, every_core) -> None:
     alone = tmp_path / "alone"
     run(tiny_cfg(), alone)
     neighbour = busy_process()
@@ -180,10 +180,10 @@ def test_the_default_config_gives_the_same_digits_beside_a_busy_process(tmp_path
     a, b = weights(alone), weights(tmp_path / "beside")
     assert all(torch.equal(a[k], b[k]) for k in a)
     summary = json.loads((alone / "summary.json").read_text())
-    assert summary["provenance"]["threads"] == len(os.sched_getaffinity(0))  # recorded in the run's provenance
+    assert summary["provenance"]["threads"] == every_core  # recorded in the run's provenance
 
 
-def test_a_run_resumed_under_another_load_continues_the_same_digits(tmp_path: Path) -> None:
+def test_a_run_resumed_under_another_load_continues_the_same_digits(tmp_path: Path, every_core) -> None:
     whole = tmp_path / "whole"
     run(tiny_cfg("threads=1"), whole)
     part = tmp_path / "part"

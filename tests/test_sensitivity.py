@@ -161,6 +161,12 @@ def test_another_studys_runs_join_as_columns_and_each_family_is_read_against_the
     (sweep / "manifest.yaml").write_text(yaml.safe_dump({**MANIFEST, "also": ["nowhere"]}))
     with pytest.raises(FileNotFoundError, match=r"manifest\.yaml: also: no study dir .*nowhere"):
         sensitivity_report(sweep, paper, root=tmp_path)
+    (sweep / "manifest.yaml").write_text(yaml.safe_dump({**MANIFEST, "also": "max_entropy"}))
+    with pytest.raises(ValueError, match=r"manifest\.yaml: also: a list of study dirs, not 'max_entropy'"):
+        sensitivity_report(sweep, paper, root=tmp_path)
+    (sweep / "manifest.yaml").write_text(yaml.safe_dump({**MANIFEST, "also": [sweep.name]}))
+    with pytest.raises(ValueError, match=r"manifest\.yaml: also: .* is this study's own"):
+        sensitivity_report(sweep, paper, root=tmp_path)
 
 
 def test_without_a_manifest_the_report_is_plain_and_a_bad_manifest_is_named(tmp_path: Path) -> None:

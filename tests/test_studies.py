@@ -31,20 +31,32 @@ def test_finish_seeds_runs_each_seeds_missing_steps_in_order(tmp_path: Path) -> 
     assert refused.returncode == 2 and "no step 'evaluate'" in refused.stderr
 
 
-def test_collect_copies_a_finished_cell_without_its_checkpoint_and_leaves_an_unfinished_one(tmp_path: Path) -> None:
+def test_collect_copies_finished_cells_without_their_checkpoints_and_names_what_an_unfinished_one_lacks(
+    tmp_path: Path,
+) -> None:
     root = tmp_path / "root"
-    for cell, finished in (("case2_masac", 2), ("case1_masac", 1)):
+    made = {  # cell -> the files each seed has
+        "case2_masac": ["config.yaml", "checkpoint.pt", "policy.pt", "policy.channel_card.json"],
+        "case1_masac": ["config.yaml", "checkpoint.pt", "policy.pt"],  # stopped before its cards
+        "noncom_masac": ["config.yaml", "checkpoint.pt", "policy.pt"],  # no command: no card to wait for
+    }
+    for cell, files in made.items():
         for s in (0, 1):
             d = root / f"{cell}_seed{s}"
             d.mkdir(parents=True)
-            for f in ("config.yaml", "metrics.csv", "checkpoint.pt", *(["policy.pt"] if s < finished else [])):
+            for f in files:
                 (d / f).write_text(f)
-    done = bash("collect root runs 0 2", tmp_path)
+    done = bash("collect root runs 0 2 config.yaml policy.pt policy.channel_card.json", tmp_path)
     assert done.returncode == 0, done.stderr
-    assert "collect: case1_masac not finished" in done.stderr
-    assert sorted(p.name for p in (tmp_path / "runs").iterdir()) == ["case2_masac_seed0", "case2_masac_seed1"]
+    assert "collect: case1_masac not finished (no case1_masac_seed0/policy.channel_card.json)" in done.stderr
+    assert sorted(p.name for p in (tmp_path / "runs").iterdir()) == [
+        "case2_masac_seed0",
+        "case2_masac_seed1",
+        "noncom_masac_seed0",
+        "noncom_masac_seed1",
+    ]
     assert sorted(p.name for p in (tmp_path / "runs" / "case2_masac_seed1").iterdir()) == [
         "config.yaml",
-        "metrics.csv",
+        "policy.channel_card.json",
         "policy.pt",
     ]

@@ -103,6 +103,11 @@ def stratified_bootstrap(
     point = statistic(arrays)
     picks = [[rng.integers(0, len(s), len(s)) for s in arrays] for _ in range(resamples)]
     draws = statistic([s[np.stack([p[i] for p in picks])] for i, s in enumerate(arrays)])
+    if np.shape(draws) != (resamples,):
+        raise ValueError(
+            f"stratified_bootstrap: the statistic gave shape {np.shape(draws)} for {resamples} resamples: it must "
+            "reduce the last axis of each stratum's array (e.g. s[0].mean(axis=-1), not float(s[0].mean()))"
+        )
     low, high = np.quantile(draws, [(1 - level) / 2, (1 + level) / 2])
     return float(point), float(low), float(high)
 

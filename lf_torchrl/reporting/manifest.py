@@ -60,6 +60,10 @@ def load(study: Path) -> Manifest:
     except yaml.YAMLError as err:
         raise ValueError(f"{path}: not readable YAML ({' '.join(str(err).split())})") from None
     report = {k: data[k] for k in KEYS if k in data}
+    also = report.get("also", [])
+    if not isinstance(also, list) or not all(isinstance(a, str) for a in also):
+        raise ValueError(f"{path}: also: a list of study dirs, not {also!r}")
+    report["also"] = list(dict.fromkeys(also))  # a study named twice joins once
     try:
         looks = [Look(**look) for look in report.pop("interim_looks", None) or []]
         return Manifest(**report, interim_looks=looks)

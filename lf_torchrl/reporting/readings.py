@@ -86,6 +86,8 @@ def load_columns(
     for folder in also or []:
         if not folder.is_dir():
             raise FileNotFoundError(f"{sweep / 'manifest.yaml'}: also: no study dir {folder}")
+        if folder.resolve() == sweep.resolve() or sweep.resolve() in folder.resolve().parents:
+            raise ValueError(f"{sweep / 'manifest.yaml'}: also: {folder} is this study's own (its runs count once)")
         runs += load_runs(folder, algo=None, nested=True)
     if paper is not None and not any(column_of(r) == "paper" for r in runs):
         runs += [r for r in load_runs(paper, "maddpg") if r.reading == "paper"]

@@ -118,7 +118,7 @@ def channel_block(folder: Path) -> str:
         f"Does a command mean anything, does anyone listen, and is the meaning shared ({folder.as_posix()}: each COM "
         "team's channel card, and each setting's teams played with one another's; means over the teams)?",
         "",
-        "| column | setting | teams | I(command; prey's bearing), bits: teams above their null | a follower's force "
+        "| algorithm | setting | teams | I(command; prey's bearing), bits: teams above their null | a follower's force "
         "moved by the command it hears | captures an episode: self-play / another seed's followers / relabelled |",
         "| --- | --- | --- | --- | --- | --- |",
     ]
@@ -150,9 +150,10 @@ def channel_block(folder: Path) -> str:
 
     for algo, ratios in kept.items():
         lines.append(
-            f"- {algo}: with another seed's followers a team keeps {span([r[0] for r in ratios])} of its self-play "
-            f"captures, and {span([r[1] for r in ratios])} with its commands relabelled onto theirs "
-            f"({len(ratios)} setting{'s' if len(ratios) > 1 else ''})."
+            f"- {algo}: with another seed's followers the teams capture {span([r[0] for r in ratios])} of what they "
+            f"capture in self-play, and {span([r[1] for r in ratios])} with the leader's commands relabelled onto "
+            f"the followers' meanings (the mean over the pairs of a setting's teams, against the mean self-play; "
+            f"{len(ratios)} setting{'s' if len(ratios) > 1 else ''})."
         )
     lines.append(CHANNEL_END)
     return "\n".join(lines)
@@ -176,11 +177,14 @@ def write_readme(
 ) -> bool:
     """Write the results block from `grid`, the replication block from `replication` and the channel block from
     `cards`, those given; whether the README changed."""
-    changed = False
-    if cards is not None:
-        changed |= write_block(readme, CHANNEL_START, CHANNEL_END, channel_block(cards))
+    blocks = []  # every block built before any is written: one that fails leaves the README as it was
     if grid is not None:
-        changed |= write_block(readme, START, END, results_block(grid))
+        blocks.append((START, END, results_block(grid)))
     if replication is not None:
-        changed |= write_block(readme, REPLICATION_START, REPLICATION_END, replication_block(replication))
+        blocks.append((REPLICATION_START, REPLICATION_END, replication_block(replication)))
+    if cards is not None:
+        blocks.append((CHANNEL_START, CHANNEL_END, channel_block(cards)))
+    changed = False
+    for start, end, block in blocks:
+        changed |= write_block(readme, start, end, block)
     return changed

@@ -23,7 +23,7 @@ from lf_torchrl.config import resolve_defaults, seed_config
 from lf_torchrl.evaluation.captures import greedy_rollout, per_seed_capture_stats, per_seed_stats
 from lf_torchrl.evaluation.channel import curve_entries
 from lf_torchrl.runtime import mkl
-from lf_torchrl.runtime.threads import FreeCores, Threads, run_threads
+from lf_torchrl.runtime.threads import FOLLOW, FreeCores, Threads, run_threads
 from lf_torchrl.training import checkpoint
 from lf_torchrl.training.build import TRAIN_EVAL_SEED, build, check_memory
 from lf_torchrl.training.checkpoint import Progress
@@ -76,7 +76,7 @@ class Experiment:
             # Two runs of one config at threads=2 differed from the first update (tiny MAPPO): inductor's CPU sums
             # depend on the threads. auto and follow become 1 (and say so, on a one-core process too); another
             # count is refused.
-            if isinstance(cfg.threads, int):
+            if isinstance(cfg.threads, int) and cfg.threads not in FOLLOW:
                 raise ValueError(
                     f"algo.compile=true needs threads=1 on a CPU (threads={cfg.threads}): the compiled loss sums in an "
                     "order that depends on the threads, so the run would not repeat its digits or resume bit for bit"

@@ -11,7 +11,8 @@ set -euo pipefail
 . "$(dirname "$0")/../lib.sh"
 first=0
 seeds=10
-if [ "${1:-}" = collect ]; then collect "${2:?usage: run.sh collect <out dir>}" "$(dirname "$0")/runs" $first $seeds; exit; fi
+if [ "${1:-}" = collect ]; then collect "${2:?usage: run.sh collect <out dir>}" "$(dirname "$0")/runs" $first $seeds \
+  config.yaml summary.json metrics.csv eval.json analysis.json policy.pt policy.channel_card.json; exit; fi
 default_rewards="case2 case1 case3 noncom"
 study_args "$@"
 case $algo in

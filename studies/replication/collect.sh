@@ -4,4 +4,5 @@
 #   studies/replication/collect.sh /work/replicates
 set -euo pipefail
 . "$(dirname "$0")/../lib.sh"
-collect "${1:?usage: collect.sh <run root>}" "$(dirname "$0")/runs" 20 10
+collect "${1:?usage: collect.sh <run root>}" "$(dirname "$0")/runs" 20 10 \
+  config.yaml summary.json metrics.csv eval.json analysis.json policy.pt

@@ -12,7 +12,8 @@ set -euo pipefail
 . "$(dirname "$0")/../lib.sh"
 first=20
 seeds=10
-if [ "${1:-}" = collect ]; then collect "${2:?usage: run.sh collect <out dir>}" "$(dirname "$0")/runs" $first $seeds; exit; fi
+if [ "${1:-}" = collect ]; then collect "${2:?usage: run.sh collect <out dir>}" "$(dirname "$0")/runs" $first $seeds \
+  config.yaml summary.json metrics.csv eval.json analysis.json policy.pt; exit; fi
 default_rewards="case2 noncom case1 case3"
 study_args "$@"
 case $algo in
