@@ -3,7 +3,10 @@ README holds, and the README stays a page for users."""
 
 import json
 import re
+import shutil
 from pathlib import Path
+
+import pytest
 
 from lf_torchrl.reporting.readme import (
     CHANNEL_END,
@@ -12,7 +15,10 @@ from lf_torchrl.reporting.readme import (
     REPLICATION_END,
     REPLICATION_START,
     START,
+    TEAMS_END,
+    TEAMS_START,
     channel_block,
+    policies_block,
     replication_block,
     results_block,
     write_readme,
@@ -73,3 +79,16 @@ def test_the_channel_block_counts_and_divides_what_it_is_given(tmp_path: Path) -
         "the teams capture 50% of what they capture in self-play, and 80% with the leader's commands relabelled"
         in block
     )
+
+
+def test_the_shipped_teams_table_is_what_their_files_give(tmp_path: Path) -> None:
+    folder = ROOT / "studies" / "paper_grid" / "policies"
+    text = (folder / "README.md").read_text()
+    block = text[text.index(TEAMS_START) : text.index(TEAMS_END) + len(TEAMS_END)]
+    assert block == policies_block(folder)
+    for f in ("case2.pt", "case2.eval.json"):  # a file without its evaluation is named
+        shutil.copy(folder / f, tmp_path / f)
+    assert "| `case2.pt` | maddpg | case2 | 0 | 45,000 | 108 KB |" in policies_block(tmp_path)
+    (tmp_path / "case2.eval.json").unlink()
+    with pytest.raises(FileNotFoundError, match=r"case2\.pt has no case2\.eval\.json"):
+        policies_block(tmp_path)

@@ -35,7 +35,7 @@ hydra:
   help:
     app_name: lf-train
     template: |-
-      lf-train: one run of the Leader-Follower game (README: Training, Config). Every key is documented in its dataclass.
+      lf-train: one run of the Leader-Follower game (docs: training.md, config.md). Every key is documented in its dataclass.
 
       == Configuration groups ==
       Compose your configuration from those groups (group=option)

@@ -2,7 +2,8 @@
 setting, the leader's share, each of the paper's claims with its test), `lf-report readme=README.md
 replication=<study>` (which claims replicate in each column, and what the replicates say about a gap between the
 first two trainings) and `lf-report readme=README.md cards=<folder>` (the channel: what the leaders' commands carry,
-how far a command moves a follower, and what a team keeps with another seed's followers).
+how far a command moves a follower, and what a team keeps with another seed's followers); `lf-report
+policies=<folder>` writes the table of a folder's policy files into its README.md (each team's evaluation).
 
 Each block sits between two markers; everything between them is written here from the runs, sentences included, so
 no number or count in it is typed by hand. `tests/test_readme.py` regenerates both and fails where the README
@@ -28,6 +29,8 @@ CHANNEL_START = (
     "<!-- channel: written by `lf-report readme=README.md cards=studies/replication/runs`; edit the runs, not this -->"
 )
 CHANNEL_END = "<!-- channel: end -->"
+TEAMS_START = "<!-- teams: written by `lf-report policies=<this folder>`; edit the files, not this -->"
+TEAMS_END = "<!-- teams: end -->"
 NAMES = {"case1": "Case 1", "case2": "Case 2", "case3": "Case 3", "noncom": "non-COM"}
 
 
@@ -157,6 +160,39 @@ def channel_block(folder: Path) -> str:
         )
     lines.append(CHANNEL_END)
     return "\n".join(lines)
+
+
+def policies_block(folder: Path) -> str:
+    """The teams block (markers included): each policy file under `folder` with its evaluation (`<name>.eval.json`,
+    written by `lf-evaluate run=<name>.pt`), its size, and the other files made from it."""
+    import json
+
+    rows = []
+    for pt in sorted(folder.glob("*.pt")):
+        path = pt.with_suffix(".eval.json")
+        if not path.is_file():
+            raise FileNotFoundError(f"policies={folder}: {pt.name} has no {path.name} (lf-evaluate run={pt})")
+        e = json.loads(path.read_text())
+        t = e["trained"]
+        made = [f.name.removeprefix(pt.stem + ".") for f in sorted(folder.glob(f"{pt.stem}.*")) if f != pt]
+        rows.append(
+            f"| `{pt.name}` | {e['algo']} | {e['reward']} | {e['seed']} | {e['trained_episodes']:,} | "
+            f"{pt.stat().st_size / 1000:.0f} KB | {t['captures'] * 100_000 / t['steps']:,.0f} | "
+            f"{t['leader_share']:.3f} | {e['random']['captures'] * 100_000 / e['random']['steps']:,.0f} | "
+            f"{', '.join(made)} |"
+        )
+    if not rows:
+        raise FileNotFoundError(f"policies={folder}: no policy file (*.pt) in it (lf-evaluate run=<run> export=<file>)")
+    return "\n".join(
+        [
+            TEAMS_START,
+            "| file | algorithm | setting | seed | trained episodes | size | captures per 100k greedy steps | "
+            "leader's share | random predators | beside it |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+            *rows,
+            TEAMS_END,
+        ]
+    )
 
 
 def write_block(readme: Path, start: str, end: str, block: str) -> bool:

@@ -189,6 +189,7 @@ class ReportArgs:
     replication: str | None = None  # a study whose manifest names trainings of the same columns
     cards: str | None = None  # a folder of channel cards (lf-analyze card=...): their summary per setting
     emergence: str | None = None  # a folder of runs trained with experiment.channel_curves=true: when a language forms
+    policies: str | None = None  # a folder of policy files: the table of them in its README.md
     readme: str | None = None  # a README whose generated blocks to write: results from `grid`, and from
     # `replication` and `cards` if given, their blocks
     grid: str = "studies/paper_grid"  # with readme: the grid the block reports
@@ -198,6 +199,13 @@ class ReportArgs:
 def main(argv: list[str] | None = None) -> None:
     """`lf-report sweep=<dir> [algo=maddpg]`, or over several readings `lf-report sweep=<dir> [paper=<dir>]`."""
     a, _ = parse_args(argv, ReportArgs, "lf-report")
+    if a.policies is not None:
+        from lf_torchrl.reporting.readme import TEAMS_END, TEAMS_START, policies_block, write_block
+
+        folder = Path(a.policies)
+        changed = write_block(folder / "README.md", TEAMS_START, TEAMS_END, policies_block(folder))
+        print(f"lf-report: {folder / 'README.md'}'s teams {'written' if changed else 'unchanged'}", file=sys.stderr)
+        return
     if a.readme is not None:
         from lf_torchrl.reporting.readme import write_readme
 

@@ -8,7 +8,7 @@ plan: [case2 masac, case2 isac, case2 maddpg, case1 masac, case1 isac, case1 mad
 # grad_clip 0.5 (the masac_mlr runs, the same cells with those overrides), on both. MADDPG's curves are the committed
 # grid's seeds 0-1 (another machine), not retrained; ISAC's cells were not run (it is MASAC with blind critics and
 # takes its settings). Chosen: MADDPG's optimiser, and MADDPG's budget: at 10,000 episodes the MADDPG grid is far
-# from its final captures in case 1 (runs/pilot.md, the committed grid's learning curves).
+# from its final captures in case 1 (the committed grid's learning curves, studies/paper_grid/*/metrics.csv).
 interim_looks:
   - {date: 2026-12-22, cells_in: [case2/masac]}
   - {date: 2026-12-22, cells_in: [case2/masac, case1/masac]}

@@ -11,7 +11,7 @@ report: results.md
 interim_looks:
 - {when: after seeds 0-2, what: 'trained in parts (seeds 0-1, then 2, then 3-9); whether results were read between the parts
     is not recorded'}
-ships: 'policies/: one team per setting (seed 0 retrained with the grid''s config), see policies/README.md'
+ships: 'policies/: a MADDPG and a MAPPO team per setting (seed 0), see policies/README.md'
 cells:
 - reading: paper
   reward: case1

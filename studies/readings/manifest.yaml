@@ -8,10 +8,11 @@ commands: [scripts/one_footing_study.sh 0a2c651 1 <cell> ...  (the paper column 
 report: results.md
 columns: [paper, respawn, narrow_view, respawn_narrow, prose_case3, iddpg, mappo, ippo, masac, isac]
 also: [studies/max_entropy]  # the max-entropy columns (MASAC, ISAC) are that study's runs; its interim looks come with them
-intro: Each column is one reading of what the paper leaves open (docs/spec.md#readings), MADDPG, the full protocol (45,000
-  episodes, 100,000 greedy steps)
+intro: Each reading column is MADDPG under one reading of what the paper leaves open (docs/spec.md#readings), the full
+  protocol (45,000 episodes, 100,000 greedy steps); the algorithm columns train under the paper reading, IDDPG, MASAC and
+  ISAC with MADDPG's budget, MAPPO and IPPO with their own (20,000 episodes), each evaluated for 100,000 greedy steps
 describe: {iddpg: the paper reading with decentralised critics, mappo: 'the paper reading trained by MAPPO (on-policy, centralised
-    values; its own protocol, README)', ippo: the paper reading trained by IPPO (MAPPO with each value seeing its own agent
+    values; its own protocol, docs/algorithms.md)', ippo: the paper reading trained by IPPO (MAPPO with each value seeing its own agent
     only), masac: 'the paper reading trained by MASAC (soft actor-critic, twin centralised critics; studies/max_entropy)',
   isac: the paper reading trained by ISAC (MASAC with each critic seeing its own agent only)}
 interim_looks:

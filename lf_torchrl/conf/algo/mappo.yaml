@@ -1,5 +1,5 @@
 # MAPPO (Yu et al. 2022) from TorchRL's ClipPPOLoss and GAE: each agent's value sees every predator's observation.
-# Keys: lf_torchrl/algorithms/ppo.py PPOConfig. The protocol (games per batch, epochs, ...) is the README's.
+# Keys: lf_torchrl/algorithms/ppo.py PPOConfig. The protocol (games per batch, epochs, ...): docs/algorithms.md.
 defaults:
   - /schema/mappo@_here_
 

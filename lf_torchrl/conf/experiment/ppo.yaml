@@ -1,4 +1,4 @@
-# The on-policy protocol (README "MAPPO and IPPO", chosen from the pilot in studies/ppo_pilot/): 20,000
+# The on-policy protocol (docs/algorithms.md, chosen from the pilot in studies/ppo_pilot/): 20,000
 # episodes of 50 steps (1 M env-steps a seed, 100 batches of 200 games), greedy evaluation every 1,000.
 # algo=mappo|ippo experiment=paper is the second, equal-samples budget: the paper's 2.25 M env-steps.
 defaults:
