@@ -77,8 +77,10 @@ def main(pilot: Path, grid: Path) -> None:
         for algo, curves in sorted(data[reward].items()):
             for i, c in enumerate(curves):
                 label = f"{algo} ({c['seeds_together']} seeds together)" if i == 0 else None
-                row[0].plot(c["env_steps"], c["captures_per_episode"], color=COLORS.get(algo), label=label)
-                row[1].plot(c["wall_s_per_seed"], c["captures_per_episode"], color=COLORS.get(algo), label=label)
+                base, variant = algo.split("_", 1)[0], "_" in algo  # a variant (masac_mlr): its algorithm's colour
+                style = {"color": COLORS.get(base), "ls": "-." if variant else "-", "label": label}
+                row[0].plot(c["env_steps"], c["captures_per_episode"], **style)
+                row[1].plot(c["wall_s_per_seed"], c["captures_per_episode"], **style)
         for i, c in enumerate(committed.get(reward, [])):
             label = "maddpg, committed fp32 grid (another machine)" if i == 0 else None
             row[0].plot(c["env_steps"], c["captures_per_episode"], "--", color=COLORS["maddpg"], label=label, lw=1)
