@@ -115,3 +115,27 @@ def test_lf_report_starts_without_torch() -> None:
     code = "import sys, lf_torchrl.reporting.report; assert 'torch' not in sys.modules, 'torch imported'"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr[-1000:]
+
+
+@pytest.mark.parametrize(
+    ("tool", "schema"),
+    [
+        ("lf-report", "lf_torchrl.reporting.report:ReportArgs"),
+        ("lf-evaluate", "lf_torchrl.evaluation.evaluate:EvaluateArgs"),
+        ("lf-analyze", "lf_torchrl.evaluation.analysis:AnalyzeArgs"),
+    ],
+)
+def test_help_lists_every_key_with_its_default_and_what_it_does(tool: str, schema: str) -> None:
+    import dataclasses
+    import importlib
+
+    module, name = schema.split(":")
+    fields = dataclasses.fields(getattr(importlib.import_module(module), name))
+    done = subprocess.run(
+        [sys.executable, "-m", "lf_torchrl.cli", tool.removeprefix("lf-"), "--help"], capture_output=True, text=True
+    )
+    assert done.returncode == 0 and done.stdout.startswith(f"usage: {tool} key=value")
+    lines = done.stdout.splitlines()
+    for f in fields:
+        line = next((x for x in lines if x.startswith(f"  {f.name}=")), None)
+        assert line is not None and len(line.split()) > 1, f"{tool} --help: {f.name} undocumented"

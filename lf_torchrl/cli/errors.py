@@ -122,6 +122,29 @@ def require_device(device: str) -> None:
         raise ValueError(f"device={device}: CUDA is not available here (torch {torch.__version__}); use device=cpu")
 
 
+def usage(schema: type, tool: str, free: tuple[str, ...] = ()) -> str:
+    """`tool --help`: its keys as `schema` (a dataclass) declares them, each with its default and the comment
+    beside it in the source (the keys' documentation lives there, once)."""
+    import dataclasses
+    import inspect
+    import re
+
+    comments = {}
+    try:
+        for line in inspect.getsource(schema).splitlines():
+            found = re.match(r"\s+(\w+):[^#]*#\s*(.*)", line)
+            if found:
+                comments[found.group(1)] = found.group(2)
+    except (OSError, TypeError):  # no source (a frozen install): the keys and defaults alone
+        pass
+    lines = [f"usage: {tool} key=value ...", "", (schema.__doc__ or "").strip(), ""]
+    for f in dataclasses.fields(schema):
+        default = "" if f.default in (dataclasses.MISSING, None) else f.default
+        lines.append(f"  {f'{f.name}={default}':<24} {comments.get(f.name, '')}".rstrip())
+    lines += [f"  {prefix}<key>=<value>  the game's keys (lf-train --help)" for prefix in free]
+    return "\n".join(lines)
+
+
 def parse_args(argv: list[str] | None, schema: type, tool: str, free: tuple[str, ...] = ()) -> tuple[Any, dict]:
     """A command's `key=value` arguments in lf-train's grammar (Hydra's override parser) and with its errors:
     `schema` (a dataclass) types and bounds the keys, so an unknown key or a value of the wrong type is refused
@@ -133,6 +156,9 @@ def parse_args(argv: list[str] | None, schema: type, tool: str, free: tuple[str,
     from omegaconf.errors import OmegaConfBaseException
 
     argv = sys.argv[1:] if argv is None else argv
+    if any(a in ("--help", "-h", "help") for a in argv):
+        print(usage(schema, tool, free))
+        raise SystemExit(0)
     parser, typed, apart = OverridesParser.create(), OmegaConf.structured(schema), {}
     for arg in argv:
         try:

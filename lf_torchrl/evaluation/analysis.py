@@ -252,7 +252,7 @@ class AnalyzeArgs:
 
     run: str | None = None  # a run dir or a policy file
     sweep: str | None = None  # every finished run under it
-    games: int = 1000
+    games: int = 1000  # games of one episode each for the analysis, the card, cross-play and the lexicon
     threads: int = 0  # torch threads (0: torch's default, every core); 1 beside a training
     card: str = "off"  # the channel card (evaluation/channel.py) -> channel_card.json: off, also, or only
     crossplay: str | None = None  # a folder of one setting's teams (policy files): their cross-play matrix

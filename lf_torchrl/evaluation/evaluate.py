@@ -37,7 +37,7 @@ class EvaluateArgs:
     run: str | None = None  # a run dir or a policy file
     sweep: str | None = None  # every finished run under it
     episodes: int = 2000  # games of one episode each (100,000 steps)
-    seed: int = EVAL_SEED
+    seed: int = EVAL_SEED  # the games' seed (the paper grid's evaluation seed by default)
     video: int | None = None  # this many greedy games as a GIF
     beside_random: bool = False  # with video: random predators in the same games beside them
     counterfactual: bool = False  # with video (COM): the same games with the command forced "free" and shuffled

@@ -190,8 +190,7 @@ class ReportArgs:
     cards: str | None = None  # a folder of channel cards (lf-analyze card=...): their summary per setting
     emergence: str | None = None  # a folder of runs trained with experiment.channel_curves=true: when a language forms
     policies: str | None = None  # a folder of policy files: the table of them in its README.md
-    readme: str | None = None  # a README whose generated blocks to write: results from `grid`, and from
-    # `replication` and `cards` if given, their blocks
+    readme: str | None = None  # a README's generated blocks: results from grid (and replication=, cards= if given)
     grid: str = "studies/paper_grid"  # with readme: the grid the block reports
 
 
