@@ -108,6 +108,9 @@ def test_a_refused_job_does_not_end_the_sweep(tmp_path: Path) -> None:
     assert "lf-train: error: job " in out.stderr and "reading=prose_case3 reads reward=case3 only" in out.stderr
     assert (sweep / "prose_case3" / "case3_maddpg_seed0" / "summary.json").is_file()
     assert "1 job(s) refused" in out.stderr and "Traceback" not in out.stderr
+    done = "sweep/prose_case3/case3_maddpg_seed0"  # the finished job says where it is and what to run next
+    assert f"[lf-train] done: {done}; next: lf-evaluate run={done}, lf-analyze run={done}" in out.stderr
+    assert out.stderr.count("[lf-train] done:") == 1  # the refused job says no such thing
 
 
 def test_lf_report_starts_without_torch() -> None:

@@ -6,6 +6,7 @@ a launcher's worker processes, which unpickle `main` from here.
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import hydra
@@ -24,7 +25,12 @@ register_configs()  # the config schemas, in Hydra's ConfigStore before the app 
 @user_errors("lf-train")
 def main(cfg: DictConfig) -> None:
     runtime.apply(cfg.runtime)  # a launcher's worker: what the command line did in its own process
-    run(cfg, Path(HydraConfig.get().runtime.output_dir))
+    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    out = run(cfg, run_dir)
+    if out is not None and not (isinstance(out, list) and None in out):  # finished, not stopped
+        here = run_dir.relative_to(Path.cwd()) if run_dir.is_relative_to(Path.cwd()) else run_dir
+        seeds = f" (+{len(out) - 1} seeds beside it)" if isinstance(out, list) else ""
+        print(f"[lf-train] done: {here}{seeds}; next: lf-evaluate run={here}, lf-analyze run={here}", file=sys.stderr)
 
 
 cli = exit_2_if_a_job_failed(main)
