@@ -60,3 +60,16 @@ def test_collect_copies_finished_cells_without_their_checkpoints_and_names_what_
         "policy.channel_card.json",
         "policy.pt",
     ]
+
+
+def test_the_max_entropy_script_refuses_seeds_outside_the_fixed_ten(tmp_path: Path) -> None:
+    script = LIB.parent / "max_entropy" / "run.sh"
+    refused = subprocess.run(
+        ["bash", str(script), "a25393e", str(tmp_path / "out"), "masac", "1", "case2", "8", "5"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+    )
+    assert refused.returncode == 2
+    assert refused.stderr.strip() == "run.sh: seeds 8..12 are not within 0-9"
+    assert not (tmp_path / "out").exists()

@@ -3,6 +3,7 @@ name: max_entropy
 question: 'Which of the paper''s claims, and of the channel''s findings, hold for a third family (soft actor-critic)?'
 script: studies/max_entropy/run.sh
 commands: [studies/max_entropy/run.sh a25393e <out dir> masac 1 "case2 case1 case3 noncom", studies/max_entropy/run.sh a25393e <out dir> isac 1 "case2 case1 case3 noncom"]
+# a cell's seeds as two 5-seed populations on their own cores: run.sh ... <algo> 1 <reward> 0 5, and ... 5 5
 commit: a25393e  # every cell trained by this commit, from a git worktree of it
 reading: paper
 seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]  # fixed in advance
