@@ -9,9 +9,11 @@
 #                               for each seed's run dir <prefix><seed>, the steps not done yet, in order: eval,
 #                               analysis, policy, card (the policy file's channel card)
 #   collect <root> <runs> <first> <count> <files...>
-#                               each cell of <root> whose seeds all have every file named (a non-COM cell no
-#                               policy.channel_card.json) -> those files in <runs>/ (never a checkpoint); a cell
-#                               that lacks one is named with the first file missing, and left
+#                               each seed of each cell of <root> that has every file named (a non-COM cell no
+#                               policy.channel_card.json) -> those files in <runs>/ (never a checkpoint), so the
+#                               finished populations of a cell trained in parts are kept as they finish; then
+#                               each cell's seeds in <runs>/, and each seed of <root> not finished, named with
+#                               the first file it lacks
 
 study_args() {
   local usage="usage: run.sh <commit> <out dir> <algo> [threads] [rewards]"
@@ -55,25 +57,25 @@ finish_seeds() {
 }
 
 collect() {
-  local root=$1 runs=$2 first=$3 count=$4 seed0 cell s f missing
+  local root=$1 runs=$2 first=$3 count=$4 cells cell s f d missing have
   mkdir -p "$runs"
-  for seed0 in "$root"/*_seed"$first"; do
-    [ -d "$seed0" ] || continue
-    cell=$(basename "$seed0" _seed"$first")
-    missing=
+  cells=$(for d in "$root"/*_seed*; do if [ -d "$d" ]; then basename "${d%_seed*}"; fi; done | sort -u)
+  for cell in $cells; do
     for s in $(seq "$first" $((first + count - 1))); do
+      d=$root/${cell}_seed$s
+      [ -d "$d" ] || continue
+      missing=
       for f in "${@:5}"; do
         [ "$f" = policy.channel_card.json ] && [[ $cell == noncom_* ]] && continue  # no command: no card
-        [ -f "$root/${cell}_seed$s/$f" ] || { missing="${cell}_seed$s/$f"; break 2; }
+        [ -f "$d/$f" ] || { missing=$f; break; }
       done
-    done
-    [ -z "$missing" ] || { echo "collect: $cell not finished (no $missing)" >&2; continue; }
-    for s in $(seq "$first" $((first + count - 1))); do
+      if [ -n "$missing" ]; then echo "collect: ${cell}_seed$s not finished (no $missing)" >&2; continue; fi
       mkdir -p "$runs/${cell}_seed$s"
       for f in "${@:5}"; do
-        [ ! -f "$root/${cell}_seed$s/$f" ] || cp "$root/${cell}_seed$s/$f" "$runs/${cell}_seed$s/"
+        [ ! -f "$d/$f" ] || cp "$d/$f" "$runs/${cell}_seed$s/"
       done
     done
-    echo "collect: $cell" >&2
+    have=$(for s in $(seq "$first" $((first + count - 1))); do if [ -d "$runs/${cell}_seed$s" ]; then echo "$s"; fi; done | wc -l)
+    echo "collect: $cell: $have of $count seeds in $runs" >&2
   done
 }

@@ -31,35 +31,49 @@ def test_finish_seeds_runs_each_seeds_missing_steps_in_order(tmp_path: Path) -> 
     assert refused.returncode == 2 and "no step 'evaluate'" in refused.stderr
 
 
-def test_collect_copies_finished_cells_without_their_checkpoints_and_names_what_an_unfinished_one_lacks(
+def test_collect_copies_finished_seeds_without_their_checkpoints_and_names_what_an_unfinished_one_lacks(
     tmp_path: Path,
 ) -> None:
     root = tmp_path / "root"
-    made = {  # cell -> the files each seed has
-        "case2_masac": ["config.yaml", "checkpoint.pt", "policy.pt", "policy.channel_card.json"],
-        "case1_masac": ["config.yaml", "checkpoint.pt", "policy.pt"],  # stopped before its cards
-        "noncom_masac": ["config.yaml", "checkpoint.pt", "policy.pt"],  # no command: no card to wait for
+    done_files = ["config.yaml", "checkpoint.pt", "policy.pt", "policy.channel_card.json"]
+    made = {  # cell -> the files of each of its seeds in root
+        "case2_masac": [done_files, done_files, done_files],
+        "case1_masac": [done_files[:3], done_files[:3], done_files[:3]],  # stopped before its cards
+        "noncom_masac": [done_files[:3], done_files[:3], done_files[:3]],  # no command: no card to wait for
+        "case3_isac": [done_files, None, ["config.yaml", "checkpoint.pt"]],  # trained in parts: one part still going
     }
-    for cell, files in made.items():
-        for s in (0, 1):
+    for cell, seeds in made.items():
+        for s, files in enumerate(seeds):
+            if files is None:
+                continue
             d = root / f"{cell}_seed{s}"
             d.mkdir(parents=True)
             for f in files:
                 (d / f).write_text(f)
-    done = bash("collect root runs 0 2 config.yaml policy.pt policy.channel_card.json", tmp_path)
+    done = bash("collect root runs 0 3 config.yaml policy.pt policy.channel_card.json", tmp_path)
     assert done.returncode == 0, done.stderr
-    assert "collect: case1_masac not finished (no case1_masac_seed0/policy.channel_card.json)" in done.stderr
+    said = done.stderr.splitlines()
+    assert "collect: case1_masac_seed0 not finished (no policy.channel_card.json)" in said
+    assert "collect: case3_isac_seed2 not finished (no policy.pt)" in said
+    assert "collect: case3_isac: 1 of 3 seeds in runs" in said and "collect: case2_masac: 3 of 3 seeds in runs" in said
     assert sorted(p.name for p in (tmp_path / "runs").iterdir()) == [
         "case2_masac_seed0",
         "case2_masac_seed1",
+        "case2_masac_seed2",
+        "case3_isac_seed0",
         "noncom_masac_seed0",
         "noncom_masac_seed1",
+        "noncom_masac_seed2",
     ]
     assert sorted(p.name for p in (tmp_path / "runs" / "case2_masac_seed1").iterdir()) == [
         "config.yaml",
         "policy.channel_card.json",
         "policy.pt",
     ]
+    (root / "case3_isac_seed2" / "policy.pt").write_text("policy.pt")  # the other part finishes: collect again
+    (root / "case3_isac_seed2" / "policy.channel_card.json").write_text("card")
+    again = bash("collect root runs 0 3 config.yaml policy.pt policy.channel_card.json", tmp_path)
+    assert "collect: case3_isac: 2 of 3 seeds in runs" in again.stderr.splitlines()
 
 
 def test_the_max_entropy_script_refuses_seeds_outside_the_fixed_ten(tmp_path: Path) -> None:

@@ -5,7 +5,7 @@
 # (rerun the same line: resume=auto). The footing is recorded in each run's summary.json.
 #   studies/emergence/run.sh <commit> <out dir> <algo> [threads] [rewards]
 #   e.g. studies/emergence/run.sh ea1ad79 /work/emergence mappo 1 "case2 case1 case3"
-#   then studies/emergence/run.sh collect <out dir>   (finished cells -> runs/, no checkpoints)
+#   then studies/emergence/run.sh collect <out dir>   (finished seeds -> runs/, no checkpoints)
 set -euo pipefail
 . "$(dirname "$0")/../lib.sh"
 first=0

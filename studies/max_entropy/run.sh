@@ -9,7 +9,7 @@
 #   studies/max_entropy/run.sh <commit> <out dir> <algo> [threads] [rewards] [first seed] [seeds]
 #   e.g. studies/max_entropy/run.sh a25393e /work/max_entropy masac 1 "case2 case1 case3 noncom"
 #   or, one core each:  ... masac 1 case2 0 5   and   ... masac 1 case2 5 5
-#   then studies/max_entropy/run.sh collect <out dir>   (finished cells -> runs/, no checkpoints)
+#   then studies/max_entropy/run.sh collect <out dir>   (finished seeds -> runs/, no checkpoints)
 set -euo pipefail
 . "$(dirname "$0")/../lib.sh"
 if [ "${1:-}" = collect ]; then collect "${2:?usage: run.sh collect <out dir>}" "$(dirname "$0")/runs" 0 10 \

@@ -6,7 +6,7 @@
 # same line (resume=auto). The footing (CPU, precision, threads) is recorded in each run's summary.json.
 #   studies/replication/run.sh <commit> <out dir> <algo> [threads] [rewards]
 #   e.g. studies/replication/run.sh 9e9b42a /work/replicates maddpg 1 "case2 noncom case1 case3"
-#   then studies/replication/run.sh collect <out dir>   (finished cells -> runs/, no checkpoints; or collect.sh)
+#   then studies/replication/run.sh collect <out dir>   (finished seeds -> runs/, no checkpoints; or collect.sh)
 # The pinned commit predates the packaged layout: studies/lib.sh's `tool` runs `python -m lf_torchrl.<tool>` there.
 set -euo pipefail
 . "$(dirname "$0")/../lib.sh"
