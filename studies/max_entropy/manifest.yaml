@@ -9,5 +9,20 @@ reading: paper
 seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]  # fixed in advance
 protocol: [experiment=paper, experiment.channel_curves=true]  # MADDPG's budget; the algo's defaults are the pilot's settings
 plan: [case2 masac, case1 masac, case3 masac, noncom masac, case2 isac, case1 isac, case3 isac, noncom isac]
-interim_looks: []  # none: no cell is in
-cells: []  # filled from the runs (python scripts/study_manifest.py studies/max_entropy/runs) as cells finish
+# a cell read before all its seeds were in is named "<column> x <setting>"; a look at the study with whole cells in
+# names no cell of it (no cell's p is affected)
+interim_looks:
+- cells: ['the study: 1 of 8 cells in (masac/case2, its 10 seeds)']
+  what: read in the claims matrix, the cards and the emergence report; the plan goes on whatever they show
+  by_p: false
+# filled from the runs (python scripts/study_manifest.py studies/max_entropy) as seeds finish
+cells:
+- reading: paper
+  reward: case2
+  algo: masac
+  seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
+  commits: [a25393e]
+  footings: [n1 fp32 AVX2 (bf16 emulated) MKL path 5]
+  processes:
+  - [0, 1, 2, 3, 4]
+  - [5, 6, 7, 8, 9]
