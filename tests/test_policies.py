@@ -134,15 +134,17 @@ SHIPPED = Path(__file__).parent.parent / "studies" / "paper_grid" / "policies"
 
 def test_every_committed_policy_file_loads() -> None:
     files = sorted(SHIPPED.glob("*.pt"))
-    assert {"case1.pt", "case2.pt", "case3.pt", "noncom.pt", "case2_mappo.pt"} <= {p.name for p in files}
+    assert {"case1.pt", "case2.pt", "case3.pt", "noncom.pt", "case2_mappo.pt", "case2_masac.pt"} <= {
+        p.name for p in files
+    }
     for path in files:
         cfg, payload, _ = load_trained(path)
-        assert payload["kind"] == "lf-torchrl policy" and cfg.algo.name in ("maddpg", "mappo"), path
+        assert payload["kind"] == "lf-torchrl policy" and cfg.algo.name in ALGORITHMS, path
 
 
-@pytest.mark.parametrize("name", ["case2", "case2_mappo"])
+@pytest.mark.parametrize("name", ["case2", "case2_mappo", "case2_masac"])
 def test_a_committed_team_still_plays_as_its_evaluation_says(name: str, tmp_path: Path) -> None:
-    """A shipped team (MADDPG's, MAPPO's) makes with today's code the captures its committed eval.json records,
+    """A shipped team (MADDPG's, MAPPO's, MASAC's) makes with today's code the captures its committed eval.json records,
     in the same 2,000 evaluation games (another CPU's digits may move a capture or two)."""
     committed = SHIPPED / f"{name}.pt"
     recorded = json.loads(committed.with_name(f"{committed.stem}.eval.json").read_text())["trained"]
