@@ -4,6 +4,8 @@ only when every seed is finished, without its checkpoint."""
 import subprocess
 from pathlib import Path
 
+import pytest
+
 LIB = Path(__file__).resolve().parents[1] / "studies" / "lib.sh"
 
 
@@ -76,14 +78,15 @@ def test_collect_copies_finished_seeds_without_their_checkpoints_and_names_what_
     assert "collect: case3_isac: 2 of 3 seeds in runs" in again.stderr.splitlines()
 
 
-def test_the_max_entropy_script_refuses_seeds_outside_the_fixed_ten(tmp_path: Path) -> None:
+@pytest.mark.parametrize(("first", "count", "said"), [("8", "5", "8..12"), ("-1", "5", "-1..3")])
+def test_the_max_entropy_script_refuses_seeds_outside_the_fixed_ten(first, count, said, tmp_path: Path) -> None:
     script = LIB.parent / "max_entropy" / "run.sh"
     refused = subprocess.run(
-        ["bash", str(script), "a25393e", str(tmp_path / "out"), "masac", "1", "case2", "8", "5"],
+        ["bash", str(script), "a25393e", str(tmp_path / "out"), "masac", "1", "case2", first, count],
         cwd=tmp_path,
         capture_output=True,
         text=True,
     )
     assert refused.returncode == 2
-    assert refused.stderr.strip() == "run.sh: seeds 8..12 are not within 0-9"
+    assert refused.stderr.strip() == f"run.sh: seeds {said} are not within 0-9"
     assert not (tmp_path / "out").exists()

@@ -18,7 +18,7 @@ default_rewards="case2 case1 case3 noncom"
 study_args "$@"
 first=${6:-0}
 seeds=${7:-10}
-[ $((first + seeds)) -le 10 ] && [ "$seeds" -ge 1 ] || { echo "run.sh: seeds $first..$((first + seeds - 1)) are not within 0-9" >&2; exit 2; }
+[ "$first" -ge 0 ] && [ "$seeds" -ge 1 ] && [ $((first + seeds)) -le 10 ] || { echo "run.sh: seeds $first..$((first + seeds - 1)) are not within 0-9" >&2; exit 2; }
 case $algo in
   masac|isac) ;;
   *) echo "run.sh: algo must be masac or isac, not '$algo'" >&2; exit 2 ;;
