@@ -2,21 +2,19 @@
 transitions, bit for bit, as TorchRL's TensorDictReplayBuffer of the same generator, and a checkpoint written
 with the per-key layout loads packed; the rows are advised onto huge pages."""
 
-import resource
+import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 import torch
-from tensordict import TensorDict
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from lf_torchrl.algorithms import OffPolicy
 from lf_torchrl.config import make_env
-from lf_torchrl.runtime.allocator import keep_freed_memory
 from lf_torchrl.training import replay
 from lf_torchrl.training.build import transitions
-from lf_torchrl.training.replay import DrawBlock, Transitions, extend, make_buffers, packed_state, sample_updates
+from lf_torchrl.training.replay import DrawBlock, extend, make_buffers, packed_state, sample_updates
 from runs import tiny_cfg
 
 
@@ -130,20 +128,34 @@ def test_draws_into_a_kept_block_are_the_same_and_reuse_its_memory() -> None:
     assert where[0] == where[1] == where[2]  # the same block while it is large enough
 
 
+FAULTS = """
+import resource
+import torch
+from tensordict import TensorDict
+from lf_torchrl.runtime.allocator import keep_freed_memory
+from lf_torchrl.training.replay import DrawBlock, Transitions, make_buffers, sample_updates
+
+keep_freed_memory()  # as `build` sets it for a run: smaller tensors (the indices) reuse the heap
+layout = Transitions(TensorDict({"observation": torch.zeros(1, 200), "reward": torch.zeros(1, 4)}, [1]))
+(buffer,) = make_buffers(1000, torch.device("cpu"), [torch.Generator().manual_seed(0)])
+buffer.extend(torch.randn(1000, layout.width))
+
+def faults(block):
+    sample_updates([buffer], layout, 400, 1024, block)  # 400 updates of 1,024 rows of 816 bytes
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    for _ in range(3):
+        sample_updates([buffer], layout, 400, 1024, block)
+    return (resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before) / 3
+
+print(faults(None), faults(DrawBlock()))
+"""
+
+
 def test_a_kept_block_faults_no_pages_where_a_fresh_one_faults_them_all() -> None:
     """A batch's draws as one 334 MB block (418 MB at ten seeds of the paper config): allocated anew each batch,
-    it is mmap'd fresh and every page faults in again; the kept block is written in place."""
-    keep_freed_memory()  # as `build` sets it for a run: smaller tensors (the indices) reuse the heap
-    layout = Transitions(TensorDict({"observation": torch.zeros(1, 200), "reward": torch.zeros(1, 4)}, [1]))
-    (buffer,) = make_buffers(1000, torch.device("cpu"), [torch.Generator().manual_seed(0)])
-    buffer.extend(torch.randn(1000, layout.width))
-
-    def faults(block: DrawBlock | None) -> float:
-        sample_updates([buffer], layout, 400, 1024, block)  # 400 updates of 1,024 rows of 816 bytes
-        before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
-        for _ in range(3):
-            sample_updates([buffer], layout, 400, 1024, block)
-        return (resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before) / 3
-
-    assert faults(None) > 60_000  # its 81,600 pages (81,601-82,081 measured)
-    assert faults(DrawBlock()) < 1_000
+    it is mmap'd fresh and every page faults in again; the kept block is written in place. Counted in a fresh
+    interpreter: page faults depend on the heap's history, which a test worker's earlier tests change."""
+    done = subprocess.run([sys.executable, "-c", FAULTS], capture_output=True, text=True, check=True)
+    fresh, kept = map(float, done.stdout.splitlines()[-1].split())  # after TorchRL's log lines
+    assert fresh > 60_000  # its 81,600 pages (81,601-82,081 measured)
+    assert kept < 1_000
