@@ -15,8 +15,21 @@ interim_looks:
 - cells: ['the study: 1 of 8 cells in (masac/case2, its 10 seeds)']
   what: read in the claims matrix, the cards and the emergence report; the plan goes on whatever they show
   by_p: false
+- cells: [isac x case2]
+  what: 4 of its 10 seeds in (populations 0-1, 2, 3), read in the same reports beside masac/case2 whole; seeds 4-9 train next whatever they show
+  by_p: false
 # filled from the runs (python scripts/study_manifest.py studies/max_entropy) as seeds finish
 cells:
+- reading: paper
+  reward: case2
+  algo: isac
+  seeds: [0, 1, 2, 3]
+  commits: [a25393e]
+  footings: [n1 fp32 AVX2 (bf16 emulated) MKL path 5]
+  processes:
+  - [0, 1]
+  - [2]
+  - [3]
 - reading: paper
   reward: case2
   algo: masac
